@@ -1,0 +1,99 @@
+"""The exception tree of kincal.
+
+Every error a user can cause is a subclass of :class:`KincalError`. Messages are one line,
+lower case: what was wrong, where (``file:line`` or a YAML key path, or the pose), and what is
+accepted. The CLI prints ``kincal: error: <message>`` and exits 2; any other exception is a bug.
+"""
+
+from __future__ import annotations
+
+
+class KincalError(Exception):
+    """Root of every error a user of kincal can cause.
+
+    Args:
+        message: the one-line message shown to the user.
+        where: the file, key path, row or pose the error refers to (empty if none).
+    """
+
+    def __init__(self, message: str, where: str = "") -> None:
+        self.message = message
+        self.where = where
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class ConfigError(KincalError):
+    """A YAML file (machine or experiment) has a missing, unknown or ill-typed key."""
+
+
+class UnitError(ConfigError):
+    """A quantity has a unit that is unknown, of the wrong kind, or an implausible magnitude."""
+
+
+class MachineDefinitionError(KincalError):
+    """A machine description (URDF + YAML) is malformed or inconsistent."""
+
+
+class UnknownNameError(KincalError):
+    """A joint, frame, machine, error source or instrument name does not exist.
+
+    Args:
+        kind: what kind of name it is (``joint``, ``frame``, ...).
+        name: the unknown name.
+        available: the names that do exist (listed in the message).
+        where: the file and key where the name was written.
+    """
+
+    def __init__(self, kind: str, name: str, available: list[str] | tuple[str, ...], where: str = "") -> None:
+        self.kind = kind
+        self.name = name
+        self.available = list(available)
+        shown = ", ".join(self.available[:40]) + (", ..." if len(self.available) > 40 else "")
+        super().__init__(f"unknown {kind} '{name}'; available: {shown or '(none)'}", where)
+
+
+class PoseError(KincalError):
+    """A pose where the kinematics cannot be evaluated.
+
+    Args:
+        message: what went wrong.
+        pose: the offending tool pose or joint values (SI units).
+        sample: index of the sample in its batch, when there is one.
+    """
+
+    def __init__(self, message: str, pose: object = None, sample: int | None = None, where: str = "") -> None:
+        self.pose = pose
+        self.sample = sample
+        super().__init__(message, where)
+
+
+class OutsideWorkspaceError(PoseError):
+    """A commanded tool pose lies outside the machine's declared workspace box."""
+
+
+class ConvergenceError(PoseError):
+    """Newton's method did not converge: the pose is unreachable or the start guess is poor."""
+
+
+class SingularPoseError(PoseError):
+    """The pose is (near) singular: the condition number of the kinematic Jacobian is too high."""
+
+
+class MeasurementFileError(KincalError):
+    """A measurement file is malformed: missing column, non-numeric or NaN value, bad row count."""
+
+
+class PluginError(KincalError):
+    """A plugin is malformed: misspelt hook, duplicate name, broken instrument contract."""
+
+
+class IdentifiabilityError(KincalError):
+    """The measurements cannot identify what was asked: nothing observable, rank deficiency."""
+
+
+class SolverError(KincalError):
+    """A least-squares or nonlinear solver did not converge."""
+
+
+class CompensationError(KincalError):
+    """A compensation strategy or NC model names something the machine does not have."""

@@ -1,0 +1,94 @@
+"""Quantities with units, as a person writes them in a YAML file.
+
+Inside kincal every value is SI: metres, radians, or dimensionless (``1``). In a file a value
+may be a bare number (read as SI) or a string with a unit: ``"70 um"``, ``"0.02 deg"``,
+``"5 mrad"``, ``"0.5 ppm"``. A unit of the wrong kind (``"0.02 deg"`` for a translation) and
+a magnitude no real machine error has (a bare ``70`` for a tolerance in metres) are errors.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from kincal.errors import UnitError
+
+LENGTH_UNITS: dict[str, float] = {
+    "m": 1.0,
+    "mm": 1e-3,
+    "um": 1e-6,
+    "µm": 1e-6,
+    "μm": 1e-6,
+    "micron": 1e-6,
+    "nm": 1e-9,
+    "cm": 1e-2,
+}
+ANGLE_UNITS: dict[str, float] = {
+    "rad": 1.0,
+    "mrad": 1e-3,
+    "urad": 1e-6,
+    "µrad": 1e-6,
+    "deg": math.pi / 180.0,
+    "°": math.pi / 180.0,
+    "arcmin": math.pi / 180.0 / 60.0,
+    "arcsec": math.pi / 180.0 / 3600.0,
+}
+RATIO_UNITS: dict[str, float] = {"1": 1.0, "ppm": 1e-6, "%": 1e-2}
+UNITS_BY_KIND: dict[str, dict[str, float]] = {"length": LENGTH_UNITS, "angle": ANGLE_UNITS, "ratio": RATIO_UNITS}
+SI_UNIT: dict[str, str] = {"length": "m", "angle": "rad", "ratio": "1"}
+
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S*)\s*$")
+
+
+def parse_quantity(value: object, kind: str, where: str) -> float:
+    """Convert a number or a ``"<number> <unit>"`` string to SI.
+
+    Args:
+        value: a bare number (already SI) or a string such as ``"70 um"``.
+        kind: ``length``, ``angle`` or ``ratio``.
+        where: file and key path for the error message.
+
+    Returns:
+        The value in SI units (m, rad or 1).
+
+    Raises:
+        UnitError: not a number, an unknown unit, or a unit of another kind.
+    """
+    if isinstance(value, bool):
+        raise UnitError(f"expected a {kind} (a number in {SI_UNIT[kind]} or a string like '70 um'), got {value!r}", where)
+    if isinstance(value, (int, float)):
+        return float(value)
+    if not isinstance(value, str):
+        raise UnitError(f"expected a {kind} (a number in {SI_UNIT[kind]} or a string like '70 um'), got {value!r}", where)
+    match = _QUANTITY.match(value)
+    if match is None:
+        raise UnitError(f"cannot read {value!r} as a {kind}; write a number and a unit, like '70 um'", where)
+    number, unit = float(match.group(1)), match.group(2)
+    units = UNITS_BY_KIND[kind]
+    if unit == "":
+        return number
+    if unit not in units:
+        other = [k for k, table in UNITS_BY_KIND.items() if unit in table]
+        hint = f" ('{unit}' is a unit of {other[0]})" if other else ""
+        raise UnitError(f"'{unit}' is not a unit of {kind}{hint}; accepted: {', '.join(units)}", where)
+    return number * units[unit]
+
+
+def check_plausible_tolerance(value: float, kind: str, where: str) -> None:
+    """Reject tolerances no geometric error has: non-positive, or above 10 mm / 0.2 rad / 10 %.
+
+    A bare ``70`` written for ``70 um`` is the typical mistake this catches.
+
+    Raises:
+        UnitError: the tolerance is not positive or implausibly large.
+    """
+    limits = {"length": (1e-2, "10 mm"), "angle": (0.2, "0.2 rad"), "ratio": (0.1, "10 %")}
+    limit, text = limits[kind]
+    if not (value > 0.0 and math.isfinite(value)):
+        raise UnitError(f"tolerance must be a positive {kind}, got {value!r}", where)
+    if value > limit:
+        raise UnitError(
+            f"tolerance {value:g} {SI_UNIT[kind]} is implausibly large for a geometric error (above {text}); "
+            f"bare numbers are SI ({SI_UNIT[kind]}) — write a unit, like '70 um' or '0.02 deg'",
+            where,
+        )

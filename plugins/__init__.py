@@ -1,0 +1,1 @@
+"""Built-in kincal plugins (shipped as ``kincal.plugins``)."""
