@@ -1,0 +1,1 @@
+"""Built-in instruments (shipped as ``kincal.instruments``), each a plugin module."""

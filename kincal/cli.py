@@ -1,0 +1,45 @@
+"""The ``kincal`` command line.
+
+Each sub-command lives in its own module of :mod:`kincal.commands` and registers itself with
+``add_parser(subparsers)``. A user error (any :class:`KincalError`) prints one line,
+``kincal: error: ...``, and exits 2; anything else is a bug and shows its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from kincal.errors import KincalError
+
+COMMANDS = ("machines", "show", "eij", "plugins")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every sub-command."""
+    parser = argparse.ArgumentParser(prog="kincal", description="Geometric calibration of machines of any kinematic architecture.")
+    parser.add_argument("--plugins-dir", type=Path, action="append", default=[], metavar="DIR",
+                        help="load plugin modules (*.py) from DIR (repeatable)")
+    parser.add_argument("--no-entry-points", action="store_true", help="do not load plugins from installed packages")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMANDS:
+        importlib.import_module(f"kincal.commands.{name}").add_parser(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 success, 2 user error)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except KincalError as exc:
+        print(f"kincal: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,19 @@
+"""``kincal machines``: list the bundled machines (and those plugins provide)."""
+
+from __future__ import annotations
+
+import argparse
+
+from kincal.catalog import machine_files
+from kincal.commands import registry_from
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("machines", help="list the bundled machines")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    for name, path in machine_files(registry_from(args).machine_dirs).items():
+        print(f"{name:<16} {path}")
+    return 0

@@ -1,0 +1,53 @@
+"""``kincal show MACHINE``: joints, loops, mobility and the error-source table."""
+
+from __future__ import annotations
+
+import argparse
+
+from kincal.catalog import resolve_machine
+from kincal.commands import registry_from
+from kincal.kinematics import Kinematics
+from kincal.machine_description import Machine, load_machine
+from kincal.report_units import display_value
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("show", help="describe a machine: joints, loops, mobility, error sources")
+    parser.add_argument("machine", help="a bundled machine name, or a machine YAML / URDF file")
+    parser.add_argument("--tool", help="tool link, for a bare URDF")
+    parser.set_defaults(func=run)
+
+
+def open_machine(args: argparse.Namespace) -> Machine:
+    """The machine named on the command line (bundled name or path)."""
+    registry = registry_from(args)
+    return load_machine(resolve_machine(args.machine, registry.machine_dirs), registry.bases, tool=getattr(args, "tool", None))
+
+
+def run(args: argparse.Namespace) -> int:
+    machine = open_machine(args)
+    kinematics = Kinematics(machine)  # checks the mobility
+    print(f"machine   {machine.name}: {machine.description}".rstrip(": "))
+    print(f"files     {machine.source}  (URDF {machine.urdf_path.name})")
+    print(f"frames    base {machine.base}, tool {machine.tool}")
+    print(f"task      {' '.join(machine.task)}   mobility {kinematics.mobility}")
+    if machine.workspace is not None:
+        print(f"workspace centre {machine.workspace.center.tolist()} m, size {machine.workspace.size.tolist()} m")
+    print(f"\njoints ({len(machine.moving_joints)} moving, {len(machine.actuated)} actuated)")
+    for joint in machine.joints:
+        role = "actuated" if joint.name in machine.actuated else ("passive" if joint.type != "fixed" else "")
+        limits = "" if joint.limits is None else f"[{joint.limits[0]:.4g}, {joint.limits[1]:.4g}]"
+        axis = "" if joint.type == "fixed" else " ".join(f"{a:.3g}" for a in joint.axis)
+        print(f"  {joint.name:<22} {joint.type:<9} {role:<8} axis ({axis:<11}) {limits:<18} {joint.parent} -> {joint.child}")
+    if machine.loops:
+        print(f"\nloops ({kinematics.n_h} closure equations)")
+        for loop in machine.loops:
+            print(f"  {loop.name:<14} {loop.frame_a} == {loop.frame_b}  ({loop.type})")
+    print(f"\nerror sources ({len(machine.parameters)})")
+    print(f"  {'#':>3}  {'name':<24} {'joint.component':<28} {'tolerance':>12}  nc  pref  meaning")
+    components = {term.parameter: f"{term.joint}.{term.component}" for term in machine.error_terms}
+    for i, p in enumerate(machine.parameters):
+        value, unit = display_value(p.tolerance, p.kind)
+        print(f"  {p.index:>3}  {p.name:<24} {components[i]:<28} {value:>8.4g} {unit:<3}  {'x' if p.nc else ' ':>2}  "
+              f"{'x' if p.preferred else ' ':>4}  {p.meaning}")
+    return 0

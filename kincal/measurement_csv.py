@@ -1,0 +1,199 @@
+"""Measurement files: one CSV per instrument set-up.
+
+The format, shared by every instrument::
+
+    # kincal simulated measurement
+    # instrument: ballbar
+    # setup: A
+    # units: radial=m
+    sample,radial
+    0,1.25e-06
+    1,-3.0000000000000004e-07
+    ...
+
+- Lines starting with ``#`` are comments. kincal writes the instrument, the set-up label and
+  the unit of each column there. When read, an ``instrument`` comment must name the expected
+  instrument and a ``units`` comment must give each reading column its SI unit; other comments,
+  and files without comments (a measured export), are accepted.
+- The header row is ``sample`` followed by the instrument's columns, in any order; no other
+  column is allowed.
+- One row per sample; ``sample`` counts 0, 1, ... in order, so that a lost row is found.
+  Values are SI (m) and finite; blank lines are skipped.
+- A file kincal writes is replaced atomically (a temporary file in the same folder, then
+  ``os.replace``), and only if it is missing or was itself written by kincal (its first line is
+  the marker above): a measured file is never modified.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from kincal.errors import MeasurementFileError
+
+MARKER = "# kincal simulated measurement"
+
+
+def write_measurement_csv(
+    path: Path,
+    *,
+    instrument: str,
+    setup_label: str,
+    columns: Sequence[str],
+    units: Sequence[str],
+    readings: np.ndarray,
+) -> None:
+    """Write readings (shape (samples, len(columns)), SI) atomically, floats as ``repr``.
+
+    ``repr`` of a float is the shortest text that reads back to the same number, so reading
+    the file gives exactly the written values.
+
+    Raises:
+        MeasurementFileError: ``path`` exists and kincal did not write it, or ``readings`` has
+            the wrong number of columns.
+    """
+    path = Path(path)
+    readings = np.asarray(readings, dtype=float)
+    if readings.ndim != 2 or readings.shape[1] != len(columns):
+        raise MeasurementFileError(
+            f"readings of shape {readings.shape} do not match the {len(columns)} columns {', '.join(columns)}", str(path)
+        )
+    if path.exists() and not _written_by_kincal(path):
+        raise MeasurementFileError(
+            f"refusing to overwrite a file kincal did not write (its first line is not '{MARKER}'); "
+            "write simulated data to another file",
+            str(path),
+        )
+    lines = [
+        MARKER,
+        f"# instrument: {instrument}",
+        f"# setup: {setup_label}",
+        "# units: " + ", ".join(f"{column}={unit}" for column, unit in zip(columns, units)),
+        ",".join(("sample", *columns)),
+    ]
+    lines += [",".join((str(i), *(repr(float(v)) for v in row))) for i, row in enumerate(readings)]
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8", newline="") as stream:
+            stream.write("\n".join(lines) + "\n")
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def read_measurement_csv(
+    path: Path,
+    *,
+    instrument: str,
+    columns: Sequence[str],
+    units: Sequence[str],
+    samples: int,
+    measuring_range: float | None,
+) -> np.ndarray:
+    """Read a measurement file into an array of shape (samples, len(columns)), SI.
+
+    Args:
+        path: the CSV file.
+        instrument: the instrument's name (checked against an ``instrument`` comment).
+        columns: the reading columns.
+        units: the SI unit of each column (checked against a ``units`` comment).
+        samples: the number of rows the set-up has.
+        measuring_range: the largest ``|value|`` accepted, or None.
+
+    Raises:
+        MeasurementFileError: naming the file, line and column: a missing or unexpected
+            column, a row with the wrong number of fields, a non-numeric or non-finite value, a
+            value beyond the measuring range, samples out of order, or a row count other than
+            ``samples``.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise MeasurementFileError(f"cannot read the measurement file: {error.strerror or error}", str(path)) from error
+    except UnicodeDecodeError as error:
+        raise MeasurementFileError("the measurement file is not UTF-8 text", str(path)) from error
+    header: list[str] | None = None
+    index: dict[str, int] = {}
+    rows: list[list[float]] = []
+    last_line = 0
+    for number, line in enumerate(text.splitlines(), start=1):
+        where = f"{path}:{number}"
+        stripped = line.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            _check_comment(stripped, instrument, columns, units, where)
+            continue
+        fields = [field.strip() for field in next(csv.reader([line]))]
+        last_line = number
+        if header is None:
+            header = fields
+            index = _check_header(header, columns, where)
+            continue
+        if len(fields) != len(header):
+            raise MeasurementFileError(f"row has {len(fields)} fields, the header has {len(header)} ({','.join(header)})", where)
+        sample = fields[index["sample"]]
+        if sample != str(len(rows)):
+            raise MeasurementFileError(f"column 'sample': expected sample {len(rows)}, got {sample!r}", where)
+        rows.append([
+            _value(fields[index[column]], column, unit, measuring_range, where) for column, unit in zip(columns, units)
+        ])
+    if header is None:
+        raise MeasurementFileError(f"no header row; expected: {','.join(('sample', *columns))}", f"{path}:1")
+    if len(rows) != samples:
+        raise MeasurementFileError(f"column 'sample': the file has {len(rows)} samples, the set-up has {samples}", f"{path}:{last_line}")
+    return np.array(rows, dtype=float).reshape(samples, len(columns))
+
+
+def _written_by_kincal(path: Path) -> bool:
+    with path.open(encoding="utf-8", errors="replace") as stream:
+        return stream.readline().rstrip("\r\n") == MARKER
+
+
+def _check_comment(line: str, instrument: str, columns: Sequence[str], units: Sequence[str], where: str) -> None:
+    key, _, value = line.lstrip("#").partition(":")
+    key, value = key.strip(), value.strip()
+    if key == "instrument" and value != instrument:
+        raise MeasurementFileError(f"the file is for instrument '{value}', the set-up is measured with '{instrument}'", where)
+    if key == "units":
+        declared = dict(item.strip().partition("=")[::2] for item in value.split(","))
+        for column, unit in zip(columns, units):
+            if declared.get(column, unit).strip() != unit:
+                raise MeasurementFileError(f"column '{column}': unit '{declared[column]}' given, values must be SI ({unit})", where)
+
+
+def _check_header(header: list[str], columns: Sequence[str], where: str) -> dict[str, int]:
+    expected = ("sample", *columns)
+    for name in header:
+        if name not in expected:
+            raise MeasurementFileError(f"unexpected column '{name}'; expected: {','.join(expected)}", where)
+    for name in expected:
+        if name not in header:
+            raise MeasurementFileError(f"missing column '{name}'; expected: {','.join(expected)}", where)
+    if len(set(header)) != len(header):
+        raise MeasurementFileError(f"a column appears twice in the header {','.join(header)}", where)
+    return {name: header.index(name) for name in expected}
+
+
+def _value(field: str, column: str, unit: str, measuring_range: float | None, where: str) -> float:
+    try:
+        value = float(field)
+    except ValueError:
+        raise MeasurementFileError(f"column '{column}': {field!r} is not a number", where) from None
+    if not math.isfinite(value):
+        raise MeasurementFileError(f"column '{column}': {field!r} is not a finite number", where)
+    if measuring_range is not None and abs(value) > measuring_range:
+        raise MeasurementFileError(
+            f"column '{column}': {value:g} {unit} is beyond the instrument's measuring range ±{measuring_range:g} {unit}", where
+        )
+    return value

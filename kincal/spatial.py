@@ -1,0 +1,85 @@
+"""Rigid transforms for CasADi graphs and for numpy, in one place.
+
+A pose is kept as a pair ``(R, p)``: the rotation matrix and the origin, both in the parent
+frame. ``compose((R1, p1), (R2, p2)) = (R1 R2, p1 + R1 p2)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+Pose = tuple[Any, Any]
+
+
+def rot_x(a: Any) -> ca.SX:
+    """Rotation by ``a`` about x."""
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
+
+
+def rot_y(a: Any) -> ca.SX:
+    """Rotation by ``a`` about y."""
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+
+
+def rot_z(a: Any) -> ca.SX:
+    """Rotation by ``a`` about z."""
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+def rot_axis(axis: np.ndarray, angle: Any) -> ca.SX:
+    """Rodrigues: ``R = I + sin(θ) K + (1 - cos(θ)) K^2`` with ``K = [axis]x``."""
+    k = ca.DM(skew_numpy(axis))
+    return ca.DM.eye(3) + ca.sin(angle) * k + (1 - ca.cos(angle)) * (k @ k)
+
+
+def compose(a: Pose, b: Pose) -> Pose:
+    """``a · b`` for poses ``(R, p)``."""
+    return a[0] @ b[0], a[1] + a[0] @ b[1]
+
+
+def inverse(a: Pose) -> Pose:
+    """``a^-1 = (R^T, -R^T p)``."""
+    return a[0].T, -(a[0].T @ a[1])
+
+
+def vee_antisymmetric(m: Any) -> Any:
+    """The vector ``w`` of the antisymmetric part of ``m``: ``(m - m^T) / 2 = [w]x``.
+
+    For ``m = R_a^T R_b`` it is ``sin(angle) · axis``, zero exactly when the frames coincide.
+    """
+    return 0.5 * ca.vertcat(m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1])
+
+
+def skew_numpy(w: np.ndarray) -> np.ndarray:
+    """``[w]x`` such that ``[w]x v = w × v``."""
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """URDF's ``rpy``: ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
+    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+def rotation_error(r_a: np.ndarray, r_b: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis · angle) taking ``r_a`` to ``r_b``, in the base frame: ``exp([w]x) r_a = r_b``.
+
+    Works on stacks (..., 3, 3).
+    """
+    m = r_b @ np.swapaxes(r_a, -1, -2)
+    w = 0.5 * np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], axis=-1)
+    s = np.linalg.norm(w, axis=-1, keepdims=True)
+    c = 0.5 * (np.trace(m, axis1=-2, axis2=-1)[..., None] - 1.0)
+    angle = np.arctan2(s, c)
+    scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 1.0)
+    return w * scale
