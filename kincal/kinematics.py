@@ -28,12 +28,12 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from kincal.batch import BatchFunction, dense_function
 from kincal.compiled import compile_function
 from kincal.errors import ConvergenceError, MachineDefinitionError, OutsideWorkspaceError, SingularPoseError
 from kincal.machine_description import Machine
 from kincal.spatial import Pose, compose, inverse, rot_axis, rot_x, rot_y, rot_z, rotation_error, vee_antisymmetric
 
-THREADS = 2
 TASK_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 
 
@@ -84,7 +84,7 @@ class Kinematics:
         self._q_scalars = [ca.SX.sym(name) for name in names]
         self.q = ca.vertcat(*self._q_scalars)
         self.e = ca.SX.sym("e", self.n_e)
-        self._maps: dict[tuple[str, int], tuple] = {}
+        self._batches: dict[str, BatchFunction] = {}
         self._check_mobility()
 
     # ------------------------------------------------------------------ symbolic graph
@@ -146,7 +146,7 @@ class Kinematics:
 
     def _function(self, name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str], output_names: list[str]) -> ca.Function:
         """A CasADi function with dense outputs (for the buffer interface), compiled when ``jit``."""
-        function = ca.Function(f"{self._tag}_{name}", inputs, [ca.densify(o) for o in outputs], input_names, output_names)
+        function = dense_function(f"{self._tag}_{name}", inputs, outputs, input_names, output_names)
         return compile_function(function, self.cache_dir) if self.jit else function
 
     @cached_property
@@ -192,36 +192,11 @@ class Kinematics:
     # ------------------------------------------------------------------ batched evaluation
 
     def _evaluate(self, function: ca.Function, count: int, *inputs: np.ndarray) -> list[np.ndarray]:
-        """Evaluate ``function`` at ``count`` poses; each input is (count, rows, cols) or shared (rows, cols).
-
-        Uses CasADi's buffer interface (no conversion through CasADi matrices): a mapped
-        function reads and writes column-major blocks ``rows x (count * cols)``, which are the
-        C-ordered arrays ``(count * cols, rows)``. Shared inputs are repeated for every pose.
-
-        Returns:
-            Each output as (count, rows, cols).
-        """
-        key = (function.name(), count)
-        if key not in self._maps:
-            mapped = function.map(count, "thread", THREADS)
-            self._maps[key] = (mapped, *mapped.buffer())
-        _, buffer, run = self._maps[key]
-        keep = []
-        for index, value in enumerate(inputs):
-            value = np.asarray(value, dtype=float)
-            if value.ndim == 2:  # shared by every pose
-                value = np.broadcast_to(value, (count, *value.shape))
-            value = np.ascontiguousarray(value.transpose(0, 2, 1).reshape(-1, value.shape[1]))
-            keep.append(value)
-            buffer.set_arg(index, memoryview(value))
-        outputs = []
-        for index in range(function.n_out()):
-            rows, cols = function.size_out(index)
-            out = np.empty((count * cols, rows))
-            buffer.set_res(index, memoryview(out))
-            outputs.append((out, rows, cols))
-        run()
-        return [out.reshape(count, cols, rows).transpose(0, 2, 1) for out, rows, cols in outputs]
+        """Evaluate ``function`` at ``count`` poses (see :class:`kincal.batch.BatchFunction`)."""
+        name = function.name()
+        if name not in self._batches:
+            self._batches[name] = BatchFunction(function)
+        return self._batches[name](count, *inputs)
 
     def _errors(self, e: np.ndarray | None, count: int) -> np.ndarray:
         """Errors as (count, n_e, 1) or shared (n_e, 1)."""

@@ -1,0 +1,125 @@
+"""Least squares for the kept parameters: linear (the paper's), then nonlinear refinement.
+
+Both weigh each reading by its device noise ``σ_i``: with ``W = diag(1/σ)``, ``J = W M`` and
+``r = W (y - M x)``,
+
+    x = argmin |r|^2,    s^2 = |r|^2 / (m - n),    cov(x) = s^2 (J^T J)^-1
+
+``s^2`` is the residual variance (about 1 when the noise model is right), so the standard
+deviations scale with the noise actually present, not only with the datasheet. ``(J^T J)^-1``
+is formed from the SVD of the column-scaled ``J`` for accuracy.
+
+The nonlinear refinement minimises the same weighted residual on the full model (Newton-solved
+kinematics, exact instrument equations) by Levenberg-Marquardt (scipy), with the exact ``M``
+at the current estimate as Jacobian, starting from the linear solution.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from kincal.errors import IdentifiabilityError, SolverError
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The solution of a least-squares identification.
+
+    Attributes:
+        values: the estimated parameters (SI), in the order of the kept columns.
+        covariance: their covariance (SI^2).
+        residual: the unweighted residual readings ``y - model`` (SI).
+        residual_variance: ``s^2`` of the weighted residual.
+        iterations: solver iterations (1 for the linear solve).
+    """
+
+    values: np.ndarray
+    covariance: np.ndarray
+    residual: np.ndarray
+    residual_variance: float
+    iterations: int
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """Standard deviation of each value (SI)."""
+        return np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
+
+    @property
+    def residual_rms(self) -> float:
+        """RMS of the unweighted residual readings (SI)."""
+        return float(np.sqrt(np.mean(self.residual**2))) if self.residual.size else 0.0
+
+
+def _covariance(weighted: np.ndarray, residual_variance: float) -> np.ndarray:
+    scale = np.linalg.norm(weighted, axis=0)
+    if np.any(scale == 0.0):
+        raise IdentifiabilityError("a kept parameter has a zero column in M")
+    _, s, vt = np.linalg.svd(weighted / scale, full_matrices=False)
+    if s[-1] <= s[0] * 1e-14:
+        raise IdentifiabilityError(f"the kept parameters are rank deficient (condition number {s[0] / max(s[-1], 1e-300):.2e})")
+    inverse = (vt.T / s**2) @ vt
+    return residual_variance * inverse / np.outer(scale, scale)
+
+
+def _variance(weighted_residual: np.ndarray, parameters: int) -> float:
+    freedom = weighted_residual.size - parameters
+    if freedom <= 0:
+        raise IdentifiabilityError(f"{weighted_residual.size} readings cannot identify {parameters} parameters; add readings")
+    return float(weighted_residual @ weighted_residual / freedom)
+
+
+def solve_linear(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray) -> Estimate:
+    """Weighted linear least squares ``observed ≈ matrix · x`` (see the module docstring).
+
+    Args:
+        matrix: ``M`` restricted to the kept parameters (m x n).
+        observed: the readings minus the nominal readings (m,).
+        sigma: the 1-sigma noise of each reading (m,).
+    """
+    weighted = matrix / sigma[:, None]
+    scale = np.linalg.norm(weighted, axis=0)
+    values = np.linalg.lstsq(weighted / scale, observed / sigma, rcond=None)[0] / scale
+    residual = observed - matrix @ values
+    variance = _variance(residual / sigma, matrix.shape[1])
+    return Estimate(values, _covariance(weighted, variance), residual, variance, 1)
+
+
+def refine_nonlinear(
+    residual_and_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], start: np.ndarray, scale: np.ndarray,
+    sigma: np.ndarray, max_iterations: int = 50,
+) -> Estimate:
+    """Levenberg-Marquardt on the full model.
+
+    Args:
+        residual_and_jacobian: ``x -> (y - model(x), d model / dx)`` (unweighted, SI).
+        start: the start values (the linear estimate).
+        scale: typical size of each parameter (its tolerance), for the solver's scaling.
+        sigma: the 1-sigma noise of each reading.
+        max_iterations: the most Jacobian evaluations.
+
+    Raises:
+        SolverError: the solver did not converge.
+    """
+    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def evaluate(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = x.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = residual_and_jacobian(x)
+        return cache[key]
+
+    result = least_squares(
+        lambda x: -evaluate(x)[0] / sigma, start, jac=lambda x: evaluate(x)[1] / sigma[:, None], method="lm",
+        x_scale=scale, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_iterations * (len(start) + 1),
+    )
+    if result.status <= 0:
+        raise SolverError(f"nonlinear least squares did not converge: {result.message}")
+    residual, jacobian = evaluate(result.x)
+    weighted = jacobian / sigma[:, None]
+    variance = _variance(residual / sigma, len(start))
+    return Estimate(result.x, _covariance(weighted, variance), residual, variance, int(result.nfev))

@@ -1,0 +1,1 @@
+"""The machine descriptions bundled with kincal (shipped as ``kincal.machines``)."""
