@@ -151,7 +151,9 @@ def read_measurement_csv(
     if header is None:
         raise MeasurementFileError(f"no header row; expected: {','.join(('sample', *columns))}", f"{path}:1")
     if len(rows) != samples:
-        raise MeasurementFileError(f"column 'sample': the file has {len(rows)} samples, the set-up has {samples}", f"{path}:{last_line}")
+        raise MeasurementFileError(
+            f"column 'sample': the file has {len(rows)} samples, the set-up has {samples}", f"{path}:{last_line}"
+        )
     return np.array(rows, dtype=float).reshape(samples, len(columns))
 
 
@@ -169,7 +171,8 @@ def _check_comment(line: str, instrument: str, columns: Sequence[str], units: Se
         declared = dict(item.strip().partition("=")[::2] for item in value.split(","))
         for column, unit in zip(columns, units):
             if declared.get(column, unit).strip() != unit:
-                raise MeasurementFileError(f"column '{column}': unit '{declared[column]}' given, values must be SI ({unit})", where)
+                given = declared[column].strip()
+                raise MeasurementFileError(f"column '{column}': unit '{given}' given, values must be SI ({unit})", where)
 
 
 def _check_header(header: list[str], columns: Sequence[str], where: str) -> dict[str, int]:

@@ -74,9 +74,23 @@ class KincalPluginManager(pluggy.PluginManager):
         try:
             return super().register(plugin, name)
         except pluggy.PluginValidationError as error:
-            raise PluginError(f"plugin '{label}' has an invalid hook: {error}", _file_of(plugin)) from None
+            raise PluginError(self._invalid_hook(plugin, label, error), _file_of(plugin)) from None
         except ValueError as error:
             raise PluginError(f"plugin '{label}' cannot be registered: {error}", _file_of(plugin)) from None
+
+    def _invalid_hook(self, plugin: object, label: str, error: pluggy.PluginValidationError) -> str:
+        """A one-line message for pluggy's (multi-line) error about a hook implementation."""
+        for attribute, function in inspect.getmembers(plugin, inspect.isfunction):
+            caller = getattr(self.hook, attribute, None)
+            if caller is None or caller.spec is None or not hasattr(function, f"{hookspecs.PROJECT}_impl"):
+                continue
+            extra = [a for a in inspect.signature(function).parameters if a not in caller.spec.argnames]
+            if extra:
+                return (
+                    f"hook '{attribute}' of plugin '{label}' takes {', '.join(extra)}, which its spec does not have; "
+                    f"the spec is {attribute}({', '.join(caller.spec.argnames)})"
+                )
+        return f"plugin '{label}' has an invalid hook: {' '.join(str(error).split())}"
 
 
 def build_plugin_manager(*, autoload: bool | None = None, plugin_paths: Sequence[Path] = ()) -> pluggy.PluginManager:
@@ -185,7 +199,9 @@ def load_registry(pm: pluggy.PluginManager) -> Registry:
     for origin, cls in _registered(pm, "kincal_instruments"):
         problems = _instrument_problems(cls)
         if problems:
-            raise PluginError(f"instrument class {_qualified(cls)} of {origin} breaks the instrument contract: {'; '.join(problems)}")
+            raise PluginError(
+                f"instrument class {_qualified(cls)} of {origin} breaks the instrument contract: {'; '.join(problems)}"
+            )
         _add(registry.instruments, registry.instrument_origins, cls.name, cls, origin, "instrument")
     for origin, cls in _registered(pm, "kincal_error_function_bases"):
         problems = _basis_problems(cls)

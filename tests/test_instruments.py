@@ -11,7 +11,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -20,9 +20,6 @@ from kincal.instrument import Instrument, perpendicular_axes
 from kincal.instruments.ballbar import Ballbar, BallbarSetup
 from kincal.instruments.laser_interferometer import InterferometerSetup, LaserInterferometer
 from kincal.instruments.laser_tracker import LaserTracker, TrackerSetup
-
-FAST = settings(max_examples=50, deadline=None)
-
 
 def coordinate(low: float = -1.0, high: float = 1.0) -> st.SearchStrategy[float]:
     return st.floats(low, high, allow_nan=False, allow_infinity=False)
@@ -125,10 +122,10 @@ def check_jacobians(instrument: Instrument[Any], setup: Any, p: np.ndarray, r: n
     def central(plus: tuple[Any, Any, Any], minus: tuple[Any, Any, Any]) -> np.ndarray:
         return (evaluate(instrument, setup, *plus) - evaluate(instrument, setup, *minus)) / (2 * h)
 
-    unit = np.eye(3)
+    unit, turn = np.eye(3), lambda w: Rotation.from_rotvec(w).as_matrix()
     fd_p = np.column_stack([central((p + h * unit[k], r, e), (p - h * unit[k], r, e)) for k in range(3)])
     fd_w = np.column_stack([
-        central((p, Rotation.from_rotvec(h * unit[k]).as_matrix() @ r, e), (p, Rotation.from_rotvec(-h * unit[k]).as_matrix() @ r, e))
+        central((p, turn(h * unit[k]) @ r, e), (p, turn(-h * unit[k]) @ r, e))
         for k in range(3)
     ])
     ad_w = np.column_stack([j_r @ (skew(unit[k]) @ r).flatten(order="F") for k in range(3)])
@@ -148,7 +145,6 @@ CASES = [
 
 @pytest.mark.parametrize(("instrument", "blocks", "reference"), CASES, ids=[i.name for i, _, _ in CASES])
 def test_measurement_equals_numpy(instrument: Instrument[Any], blocks: Any, reference: Any) -> None:
-    @FAST
     @given(block=blocks, p=vectors.map(np.array), r=rotations, e=errors_for(instrument))
     def check(block: dict[str, Any], p: np.ndarray, r: np.ndarray, e: np.ndarray) -> None:
         setup = instrument.parse_setup(block, "test")
@@ -159,7 +155,6 @@ def test_measurement_equals_numpy(instrument: Instrument[Any], blocks: Any, refe
 
 @pytest.mark.parametrize(("instrument", "blocks", "reference"), CASES, ids=[i.name for i, _, _ in CASES])
 def test_jacobian_equals_central_differences(instrument: Instrument[Any], blocks: Any, reference: Any) -> None:
-    @FAST
     @given(block=blocks, p=vectors.map(np.array), r=rotations, e=errors_for(instrument))
     def check(block: dict[str, Any], p: np.ndarray, r: np.ndarray, e: np.ndarray) -> None:
         setup = instrument.parse_setup(block, "test")
@@ -193,7 +188,6 @@ def test_error_sources_are_labelled_and_counted() -> None:
 # --- ball bar ---------------------------------------------------------------------------------
 
 
-@FAST
 @given(block=ballbar_blocks, end=st.one_of(st.none(), coordinate(-math.pi, math.pi)))
 def test_ballbar_reads_zero_without_errors(block: dict[str, Any], end: float | None) -> None:
     setup = BALLBAR.parse_setup(block if end is None else {**block, "end_angle": end}, "test")
@@ -203,7 +197,6 @@ def test_ballbar_reads_zero_without_errors(block: dict[str, Any], end: float | N
     np.testing.assert_allclose(BALLBAR.evaluate(setup, poses, np.zeros(7)), 0.0, atol=1e-12)
 
 
-@FAST
 @given(
     plane=st.sampled_from(["XY", "YZ", "ZX"]),
     radius=coordinate(0.05, 0.3),
@@ -211,9 +204,12 @@ def test_ballbar_reads_zero_without_errors(block: dict[str, Any], end: float | N
     phase=coordinate(-math.pi, math.pi),
     samples=st.integers(8, 64),
 )
-def test_ballbar_table_ball_offset_gives_the_first_order_sinusoid(plane: str, radius: float, size: float, phase: float, samples: int) -> None:
+def test_ballbar_table_ball_offset_gives_the_first_order_sinusoid(
+    plane: str, radius: float, size: float, phase: float, samples: int
+) -> None:
     """m(θ) = -δ·w(θ) + (δ·w⊥)² / (2L) + O(δ³/L²): amplitude |δ|, phase of δ."""
-    setup = BALLBAR.parse_setup({"label": "A", "table_ball": [0.1, -0.2, -0.9], "radius": radius, "plane": plane, "samples": samples}, "t")
+    block = {"label": "A", "table_ball": [0.1, -0.2, -0.9], "radius": radius, "plane": plane, "samples": samples}
+    setup = BALLBAR.parse_setup(block, "t")
     u, v = np.array(setup.u), np.array(setup.v)
     delta = size * (math.cos(phase) * u + math.sin(phase) * v)
     errors = np.concatenate([[0.0], delta, np.zeros(3)])
@@ -304,7 +300,6 @@ def test_interferometer_direction_errors() -> None:
         )
 
 
-@FAST
 @given(direction=directions)
 def test_perpendicular_axes_are_right_handed(direction: list[float]) -> None:
     n = np.array(direction) / np.linalg.norm(direction)
@@ -357,8 +352,14 @@ def simulated(instrument: Instrument[Any], block: dict[str, Any], seed: int) -> 
 
 BLOCKS = [
     (BALLBAR, {"label": "A", "table_ball": [0, 0, -0.9], "radius": "150 mm", "plane": "YZ", "samples": 51}),
-    (INTERFEROMETER, {"label": "X", "start": [-0.19, 0, -0.9], "direction": [1, 0, 0], "length": 0.38, "samples": 11, "bidirectional": True}),
-    (TRACKER, {"label": "C", "tracker_position": [2, 0, -0.5], "grid": {"center": [0, 0, -0.9], "size": [0.38, 0.38, 0.76], "shape": [3, 3, 3]}}),
+    (
+        INTERFEROMETER,
+        {"label": "X", "start": [-0.19, 0, -0.9], "direction": [1, 0, 0], "length": 0.38, "samples": 11, "bidirectional": True},
+    ),
+    (
+        TRACKER,
+        {"label": "C", "tracker_position": [2, 0, -0.5], "grid": {"center": [0, 0, -0.9], "size": [0.38, 0.38, 0.76], "shape": [3, 3, 3]}},
+    ),
 ]
 
 
@@ -374,7 +375,6 @@ def test_simulated_file_round_trip_is_exact(instrument: Instrument[Any], block: 
     assert list(tmp_path.iterdir()) == [path]  # the temporary file is gone
 
 
-@FAST
 @given(values=st.lists(st.floats(-5e-3, 5e-3, allow_nan=False), min_size=3, max_size=30))
 def test_any_float_round_trips(values: list[float]) -> None:
     setup = BALLBAR.parse_setup({"label": "A", "table_ball": [0, 0, 0], "radius": 0.1, "samples": len(values)}, "t")
@@ -435,7 +435,8 @@ def test_bad_measurement_file(tmp_path: Path, body: str, message: str) -> None:
 def test_bad_measurement_file_comments(tmp_path: Path) -> None:
     path = tmp_path / "a.csv"
     path.write_text("# instrument: laser_tracker\nsample,radial\n0,0\n1,0\n2,0\n")
-    with pytest.raises(MeasurementFileError, match=r":1: the file is for instrument 'laser_tracker', the set-up is measured with 'ballbar'$"):
+    message = r":1: the file is for instrument 'laser_tracker', the set-up is measured with 'ballbar'$"
+    with pytest.raises(MeasurementFileError, match=message):
         BALLBAR.read(path, BALLBAR_SETUP)
     path.write_text("# units: radial=mm\nsample,radial\n0,0\n1,0\n2,0\n")
     with pytest.raises(MeasurementFileError, match=r":1: column 'radial': unit 'mm' given, values must be SI \(m\)$"):

@@ -96,7 +96,8 @@ def test_unmarked_hook_is_an_error(tmp_path: Path) -> None:
         def kincal_instruments():
             return []
     """)
-    with pytest.raises(PluginError, match=r"function 'kincal_instruments' of plugin '.*unmarked\.py' is not marked as a hook; decorate it with @hookimpl"):
+    message = r"function 'kincal_instruments' of plugin '.*unmarked\.py' is not marked as a hook; decorate it with @hookimpl"
+    with pytest.raises(PluginError, match=message):
         build_plugin_manager(autoload=False, plugin_paths=[path])
 
 
@@ -106,7 +107,11 @@ def test_hook_with_wrong_arguments_is_an_error(tmp_path: Path) -> None:
         def kincal_instruments(machine):
             return []
     """)
-    with pytest.raises(PluginError, match=r"plugin '.*arguments\.py' has an invalid hook: .*machine"):
+    message = (
+        r"^.*arguments\.py: hook 'kincal_instruments' of plugin '.*arguments\.py' takes machine, "
+        r"which its spec does not have; the spec is kincal_instruments\(\)$"
+    )
+    with pytest.raises(PluginError, match=message):
         build_plugin_manager(autoload=False, plugin_paths=[path])
 
 
@@ -115,7 +120,8 @@ def test_broken_plugin_file_and_missing_path(tmp_path: Path) -> None:
     with pytest.raises(PluginError, match=rf"^{re.escape(str(path))}:2: cannot import plugin file: SyntaxError"):
         build_plugin_manager(autoload=False, plugin_paths=[path])
     missing = tmp_path / "nowhere"
-    with pytest.raises(PluginError, match=rf"^{re.escape(str(missing))}: no such plugin file or folder; expected a \.py file or a folder of \.py files$"):
+    message = rf"^{re.escape(str(missing))}: no such plugin file or folder; expected a \.py file or a folder of \.py files$"
+    with pytest.raises(PluginError, match=message):
         build_plugin_manager(autoload=False, plugin_paths=[missing])
 
 
@@ -196,7 +202,8 @@ def kincal_instruments():
     return [Thing]
 """)
     pm = build_plugin_manager(autoload=False, plugin_paths=[path])
-    with pytest.raises(PluginError, match=r"^instrument class kincal_plugin_file_breaker_\w+\.Thing of plugin '.*breaker\.py' \(file .*\) breaks the instrument contract: .*" + message):
+    expected = r"^instrument class kincal_plugin_file_breaker_\w+\.Thing of plugin '.*breaker\.py' \(file .*\) breaks the instrument contract: "
+    with pytest.raises(PluginError, match=expected + ".*" + message):
         load_registry(pm)
 
 
@@ -211,7 +218,8 @@ def test_basis_contract_and_hook_results_are_checked(tmp_path: Path) -> None:
         def kincal_error_function_bases():
             return [Spline]
     """)
-    with pytest.raises(PluginError, match=r"basis class .*Spline of plugin .* breaks the basis contract: it does not implement suffixes, functions, coefficient_scale$"):
+    message = r"basis class .*Spline of plugin .* breaks the basis contract: it does not implement suffixes, functions, coefficient_scale$"
+    with pytest.raises(PluginError, match=message):
         load_registry(build_plugin_manager(autoload=False, plugin_paths=[path]))
     path = plugin_file(tmp_path, "notalist", """
         @hookimpl
