@@ -143,7 +143,7 @@ class LaserInterferometer(Instrument[InterferometerSetup]):
     def equation(self, setup: InterferometerSetup, position: ca.SX, rotation: ca.SX, errors: ca.SX) -> ca.SX:
         a1, a2, zero, scale = errors[0], errors[1], errors[2], errors[3]
         d0, e1, e2 = ca.DM(setup.direction), ca.DM(setup.e1), ca.DM(setup.e2)
-        beam = ca.cos(a2) * (ca.cos(a1) * d0 + ca.sin(a1) * e2) + ca.sin(a2) * e1
+        beam = ca.cos(a2) * (ca.cos(a1) * d0 + ca.sin(a1) * e1) + ca.sin(a2) * e2
         reflector = position + rotation @ ca.DM(setup.target)
         return (1 + scale) * ca.dot(beam, reflector - ca.DM(setup.start)) + zero
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from kincal.errors import KincalError
 
-COMMANDS = ("machines", "show", "eij", "plugins")
+COMMANDS = ("machines", "show", "eij", "plugins", "run", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:

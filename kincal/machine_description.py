@@ -13,6 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 import yaml
@@ -196,11 +197,19 @@ def read_urdf(path: Path) -> tuple[str, dict[str, Joint]]:
 
     if not path.is_file():
         raise MachineDefinitionError("URDF file not found", str(path))
-    logging.getLogger("yourdfpy").setLevel(logging.ERROR)
+    try:  # checked here: yourdfpy logs XML errors to stderr and then retries in recovery mode
+        element = ElementTree.parse(path).getroot()
+    except ElementTree.ParseError as exc:
+        raise MachineDefinitionError(f"not a readable URDF: not XML ({exc})", f"{path}:{exc.position[0]}") from exc
+    if element.tag.rsplit("}", 1)[-1] != "robot":
+        raise MachineDefinitionError(f"not a URDF: the root element is <{element.tag}>, expected <robot>", str(path))
+    logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
     try:
         robot = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
     except Exception as exc:  # yourdfpy/lxml raise many kinds; all mean "not a URDF"
         first_line = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if isinstance(exc, KeyError):
+            first_line = f"an element lacks the attribute {exc}"
         raise MachineDefinitionError(f"not a readable URDF: {first_line}", str(path)) from exc
     joints: dict[str, Joint] = {}
     for raw in robot.robot.joints:
