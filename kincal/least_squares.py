@@ -99,7 +99,7 @@ def refine_nonlinear(
         start: the start values (the linear estimate).
         scale: typical size of each parameter (its tolerance), for the solver's scaling.
         sigma: the 1-sigma noise of each reading.
-        max_iterations: the most Jacobian evaluations.
+        max_iterations: the most model evaluations (each also evaluates the Jacobian).
 
     Raises:
         SolverError: the solver did not converge.
@@ -115,7 +115,7 @@ def refine_nonlinear(
 
     result = least_squares(
         lambda x: -evaluate(x)[0] / sigma, start, jac=lambda x: evaluate(x)[1] / sigma[:, None], method="lm",
-        x_scale=scale, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_iterations * (len(start) + 1),
+        x_scale=scale, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_iterations,
     )
     if result.status <= 0:
         raise SolverError(f"nonlinear least squares did not converge: {result.message}")
