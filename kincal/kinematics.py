@@ -243,7 +243,7 @@ class Kinematics:
     # ------------------------------------------------------------------ Newton solves
 
     def solve_forward(
-        self, actuated: np.ndarray, e: np.ndarray | None = None, guess: np.ndarray | None = None, tolerance: float = 1e-12
+        self, actuated: np.ndarray, e: np.ndarray | None = None, guess: np.ndarray | None = None, tolerance: float = 1e-14
     ) -> np.ndarray:
         """Forward kinematics of the (real) machine: the configuration for given commands.
 
@@ -277,7 +277,7 @@ class Kinematics:
         return q
 
     def solve_inverse(
-        self, poses: np.ndarray, e: np.ndarray | None = None, guess: np.ndarray | None = None, tolerance: float = 1e-12,
+        self, poses: np.ndarray, e: np.ndarray | None = None, guess: np.ndarray | None = None, tolerance: float = 1e-14,
         check_workspace: bool = True,
     ) -> np.ndarray:
         """Inverse kinematics: the configuration (actuated and passive) that puts the tool at ``poses``.

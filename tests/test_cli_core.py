@@ -1,0 +1,133 @@
+"""The core commands of ``kincal``: machines, show, eij; and the one-line user errors (exit 2)."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import MACHINES, REPO
+from kincal.cli import main
+from kincal.task_poses import poses_from_task
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    """``kincal ARGV...`` in this process: (exit status, stdout, stderr)."""
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def assert_user_error(status: int, out: str, err: str, pattern: str) -> None:
+    """Exit 2, nothing on stdout, exactly one stderr line ``kincal: error: ...`` matching ``pattern``."""
+    assert status == 2
+    assert out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("kincal: error: ")
+    assert "Traceback" not in err
+    assert re.search(pattern, lines[0]), lines[0]
+
+
+def test_machines_lists_the_bundled_machines(capsys):
+    status, out, _ = run(capsys, "machines")
+    assert status == 0
+    listed = {line.split()[0]: line.split()[1] for line in out.splitlines()}
+    assert {"tsai_pkm", "arm6r"} <= set(listed)
+    assert listed["tsai_pkm"].endswith("tsai_pkm.yaml") and listed["arm6r"].endswith("arm6r.urdf")
+
+
+def test_show_tsai_pkm(capsys):
+    status, out, _ = run(capsys, "show", "tsai_pkm")
+    assert status == 0
+    assert re.search(r"^task +x y z +mobility 3$", out, re.M)
+    assert "joints (15 moving, 3 actuated)" in out
+    assert "loops (12 closure equations)" in out
+    assert re.search(r"^  right +right_end == platform_right +\(full\)$", out, re.M)
+    assert re.search(r"^  back +back_end == platform_back +\(full\)$", out, re.M)
+    assert "error sources (36)" in out
+    table = out.split("error sources (36)\n", 1)[1].splitlines()[1:]
+    assert [int(row.split()[0]) for row in table] == list(range(1, 37))
+    three = next(row for row in table if row.split()[1] == "left_ground_axial")
+    assert re.search(r"left_j1\.tx +70 µm", three) and "paper ES 3" in three
+
+
+def test_show_a_bare_urdf(capsys):
+    status, out, _ = run(capsys, "show", str(MACHINES / "arm6r" / "arm6r.urdf"))
+    assert status == 0
+    assert re.search(r"^task +x y z rx ry rz +mobility 6$", out, re.M)
+    assert "loops" not in out
+    assert "error sources (48)" in out  # 6 joints x (6 components + offset) + the fixed tool0 joint's 6
+
+
+def test_eij_table(capsys, tsai):
+    machine, _ = tsai
+    status, out, _ = run(capsys, "eij", "tsai_pkm", "--pose", "0", "0", "-0.9")
+    assert status == 0
+    lines = out.splitlines()
+    assert lines[0].startswith("EIJ of tsai_pkm at x=0 y=0 z=-0.9")
+    assert lines[1].split() == ["#", "error", "source", "unit", "dx", "dy", "dz", "drx", "dry", "drz"]
+    rows = lines[2:]
+    assert len(rows) == 36
+    assert [row.split()[1] for row in rows] == list(machine.parameter_names)
+    assert all(len(row.split()) == 9 for row in rows)
+
+
+@pytest.mark.parametrize("pose", [[0.0, 0.0, -0.9], [0.05, -0.1, -0.7]])
+def test_eij_json_equals_the_kinematics(capsys, tsai, pose):
+    machine, kinematics = tsai
+    status, out, _ = run(capsys, "eij", "tsai_pkm", "--pose", *map(str, pose), "--json")
+    assert status == 0
+    data = json.loads(out)
+    eij = np.array(data["eij"])
+    assert eij.shape == (6, 36)
+    assert data["columns"] == list(machine.parameter_names)
+    assert data["rows"] == ["dx", "dy", "dz", "drx", "dry", "drz"]
+    assert data["pose"] == dict(zip(machine.task, pose))
+    q = kinematics.solve_inverse(poses_from_task(machine.task, [pose]))
+    np.testing.assert_allclose(eij, kinematics.eij(q)[0], rtol=0, atol=1e-14)
+    np.testing.assert_allclose([data["configuration"][name] for name in machine.moving_joints], q[0], atol=1e-14)
+
+
+def test_unknown_machine_lists_the_available_ones(capsys):
+    assert_user_error(*run(capsys, "show", "tsai"), r"^kincal: error: unknown machine 'tsai'; available: .*arm6r, .*tsai_pkm")
+
+
+def test_missing_machine_file(capsys, tmp_path):
+    missing = tmp_path / "nothing.yaml"
+    assert_user_error(*run(capsys, "show", str(missing)), "^kincal: error: unknown machine file '" + re.escape(str(missing)) + "'; available: ")
+
+
+def test_pose_with_the_wrong_number_of_values(capsys):
+    assert_user_error(*run(capsys, "eij", "tsai_pkm", "--pose", "0", "0"), r"^kincal: error: --pose needs 3 values \(x y z\), got 2$")
+
+
+def test_pose_outside_the_workspace(capsys):
+    assert_user_error(*run(capsys, "eij", "tsai_pkm", "--pose", "0", "0", "-2"),
+                      r"^kincal: error: sample 0: target \(0, 0, -2\) \(x, y, z\) is outside the workspace")
+
+
+def test_malformed_machine_file(capsys, tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("kincal_machine: 1\nname: broken\n  urdf: x.urdf\n")
+    assert_user_error(*run(capsys, "show", str(path)), "^kincal: error: " + re.escape(f"{path}:3: invalid YAML: "))
+
+
+def test_malformed_urdf_prints_one_line(capsys, tmp_path):
+    urdf = tmp_path / "broken.urdf"
+    urdf.write_text("not xml at all")
+    assert_user_error(*run(capsys, "show", str(urdf)), "^kincal: error: " + re.escape(f"{urdf}:1: not a readable URDF: not XML"))
+
+
+@pytest.mark.parametrize("argv", [["show", "nope"], ["eij", "tsai_pkm", "--pose", "0", "0", "-2"]], ids=["unknown machine", "outside"])
+def test_a_real_process_exits_2_with_one_line(argv):
+    # cwd = the repository: `-m kincal.cli` must import the same kincal as the tests do
+    result = subprocess.run([sys.executable, "-m", "kincal.cli", *argv], capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert result.returncode == 2
+    assert result.stdout == ""
+    assert len(result.stderr.splitlines()) == 1, result.stderr
+    assert result.stderr.startswith("kincal: error: ") and result.stderr.endswith("\n")
