@@ -332,17 +332,26 @@ def strategy_a(identification: Identification) -> Compensation:
     return Compensation(machine, "A", nc, fit=identification)
 
 
-def identify_nc_subset(identification: Identification) -> Identification:
-    """B's fit: the identification again, with only the nc machine parameters and the instrument ES.
+def identify_nc_subset(identification: Identification, free_instrument_errors: bool = False) -> Identification:
+    """B's fit: the identification again, with only the nc machine parameters as unknowns.
 
     The same readings, weights, ``M`` (same EIJ source) and pruning settings; the machine
     columns that are not ``nc`` are removed before pruning, then the weighted linear least
     squares and (if the experiment asks for it) the nonlinear refinement, whose model has the
     non-nc machine parameters at zero.
 
+    The instrument ES are held at the full identification's values by default: they are the
+    instrument's, and the full model (which contains every ES) is their best estimate. Left
+    free, they soak up what the NC parameters cannot represent along directions the NC then
+    mis-compensates: a ball bar's table-ball offset is indistinguishable from a translation of
+    the whole machine (every ``A_i`` moved alike), so a fitted offset of the bar becomes a
+    translation of the NC's machine, and the real (ideal) bar sees it as a once-per-turn radial
+    error of the offset's size. ``free_instrument_errors=True`` fits them anyway, for comparison.
+
     Returns:
         An :class:`Identification` like the full one, with the restricted pruning and estimates
-        (parameter indices are those of the full vector; ``values()`` is zero off the subset).
+        (parameter indices are those of the full vector; ``values()`` is the full identification's
+        on the held instrument ES, zero on the non-nc machine ES).
 
     Raises:
         IdentifiabilityError, SolverError: as :func:`kincal.identification.identify`.
@@ -350,7 +359,8 @@ def identify_nc_subset(identification: Identification) -> Identification:
     experiment = identification.experiment
     parameters = experiment.parameters
     n_machine = len(experiment.machine.parameters)
-    columns = [*nc_indices(experiment.machine).tolist(), *range(n_machine, len(parameters))]
+    instrument = list(range(n_machine, len(parameters)))
+    columns = [*nc_indices(experiment.machine).tolist(), *(instrument if free_instrument_errors else [])]
     subset = [parameters[j] for j in columns]
     names = {p.name for p in subset}
     pruned = prune(
@@ -359,13 +369,17 @@ def identify_nc_subset(identification: Identification) -> Identification:
         scale_by_tolerance=experiment.scale_by_tolerance,
     )
     kept = [columns[k] for k in pruned.kept]
+    held = np.zeros(len(parameters))
+    if not free_instrument_errors:
+        held[instrument] = identification.values()[instrument]
     observed, sigma, model = identification.observed, identification.sigma, identification.model
-    linear = solve_linear(identification.matrix[:, kept], observed - identification.nominal, sigma)
+    start = model.readings(held) if held.any() else identification.nominal
+    linear = solve_linear(identification.matrix[:, kept], observed - start, sigma)
     final: Estimate = linear
     if experiment.solver == "nonlinear":
 
         def residual_and_jacobian(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            e = np.zeros(len(parameters))
+            e = held.copy()
             e[kept] = x
             readings, full = model.evaluate(e, with_matrix=True)
             return observed - readings, full[:, kept]

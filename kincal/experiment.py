@@ -107,7 +107,7 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
     top = BlockReader(load_yaml(path), where, TOP_KEYS)
     if top.whole("kincal_experiment", 1) != 1:
         raise ConfigError("unsupported schema version; accepted: 1", f"{where}.kincal_experiment")
-    machine_value = top._get("machine", None)
+    machine_value = top.get("machine", None)
     if not isinstance(machine_value, str):
         raise ConfigError(f"expected a machine name or file, got {machine_value!r}", f"{where}.machine")
     relative = path.parent / machine_value
@@ -117,7 +117,7 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
     setups: list[SetupEntry] = []
     instrument_parameters: list[Parameter] = []
     next_index = max((p.index for p in machine.parameters), default=0) + 1
-    entries = top._get("instruments", None)
+    entries = top.get("instruments", None)
     if not isinstance(entries, list) or not entries:
         raise ConfigError("expected a non-empty list of instruments", f"{where}.instruments")
     labels: set[str] = set()
@@ -128,12 +128,12 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
         if label in labels:
             raise ConfigError(f"instrument label '{label}' is used twice", f"{key}.label")
         labels.add(label)
-        type_name = entry._get("type", None)
+        type_name = entry.get("type", None)
         instrument_class = registry.instrument(str(type_name), f"{key}.type")
-        options = entry._get("options", {}) or {}
+        options = entry.get("options", {}) or {}
         instrument = instrument_class(options, f"{key}.options")
         sharing = entry.choice("errors", ("shared", "per_setup"), "shared")
-        raw_setups = entry._get("setups", None)
+        raw_setups = entry.get("setups", None)
         if not isinstance(raw_setups, list) or not raw_setups:
             raise ConfigError("expected a non-empty list of set-ups", f"{key}.setups")
         if sharing == "shared":
@@ -171,7 +171,7 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
         values["scale_by_tolerance"] = pruning.boolean("scale_by_tolerance", False)
     all_parameters = [*machine.parameters, *instrument_parameters]
     names = [p.name for p in all_parameters]
-    preferred = top._get("preferred", [])
+    preferred = top.get("preferred", [])
     if not isinstance(preferred, list) or not all(isinstance(n, str) for n in preferred):
         raise ConfigError(f"expected a list of error-source names, got {preferred!r}", f"{where}.preferred")
     for k, name in enumerate(preferred):
@@ -204,7 +204,7 @@ def _add_instrument_errors(instrument: Instrument, label: str, next_index: int, 
 
 
 def _fraction(reader: BlockReader, key: str, default: float) -> float:
-    value = reader._get(key, default)
+    value = reader.get(key, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < value < 1.0:
         raise ConfigError(f"expected a number between 0 and 1, got {value!r}", f"{reader.where}.{key}")
     return float(value)
@@ -213,14 +213,14 @@ def _fraction(reader: BlockReader, key: str, default: float) -> float:
 def _simulation(reader: BlockReader, parameters: list[Parameter]) -> dict[str, Any]:
     by_name = {p.name: p for p in parameters}
     true_errors: dict[str, float] = {}
-    raw = reader._get("true_errors", {}) or {}
+    raw = reader.get("true_errors", {}) or {}
     if not isinstance(raw, dict):
         raise ConfigError(f"expected a mapping of error-source names to values, got {raw!r}", f"{reader.where}.true_errors")
     for name, value in raw.items():
         if name not in by_name:
             raise UnknownNameError("error source", str(name), list(by_name), f"{reader.where}.true_errors")
         true_errors[name] = parse_quantity(value, by_name[name].kind, f"{reader.where}.true_errors.{name}")
-    noise = reader._get("noise", "none")
+    noise = reader.get("noise", "none")
     if isinstance(noise, bool) or not (noise in ("none", "datasheet") or (isinstance(noise, (int, float)) and noise >= 0)):
         raise ConfigError(f"expected none, datasheet, or a factor >= 0 of the datasheet noise, got {noise!r}", f"{reader.where}.noise")
     return {"true_errors": true_errors, "noise": noise, "seed": reader.whole("seed", 0, 0)}

@@ -251,7 +251,8 @@ class BlockReader:
         """Whether the block sets ``key``."""
         return key in self.block
 
-    def _get(self, key: str, default: object) -> object:
+    def get(self, key: str, default: object = _REQUIRED) -> object:
+        """The raw value of ``key``, or ``default``; a missing required key is a ``ConfigError``."""
         if key in self.block:
             return self.block[key]
         if default is _REQUIRED:
@@ -260,14 +261,14 @@ class BlockReader:
 
     def label(self) -> str:
         """The required ``label``: a non-empty name without spaces or commas."""
-        value = self._get("label", _REQUIRED)
+        value = self.get("label", _REQUIRED)
         if not isinstance(value, str) or not value or any(c in value for c in " ,\t\n"):
             raise ConfigError(f"'label' must be a non-empty name without spaces or commas, got {value!r}", f"{self.where}.label")
         return value
 
     def quantity(self, key: str, kind: str, default: object = _REQUIRED, minimum: float | None = None) -> float:
         """A quantity in SI (``"150 mm"`` or a bare SI number), optionally bounded below."""
-        value = self._get(key, default)
+        value = self.get(key, default)
         where = f"{self.where}.{key}"
         number = parse_quantity(value, kind, where)
         if not math.isfinite(number):
@@ -295,7 +296,7 @@ class BlockReader:
 
     def vector(self, key: str, kinds: tuple[str, ...] = ("length",) * 3, default: object = _REQUIRED) -> tuple[float, ...]:
         """A list of quantities, one per entry of ``kinds`` (``[x, y, z]`` by default), SI."""
-        return self.vector_of(self._get(key, default), kinds, f"{self.where}.{key}")
+        return self.vector_of(self.get(key, default), kinds, f"{self.where}.{key}")
 
     @staticmethod
     def vector_of(value: object, kinds: tuple[str, ...], where: str) -> tuple[float, ...]:
@@ -309,7 +310,7 @@ class BlockReader:
 
     def direction(self, key: str, default: object = _REQUIRED) -> tuple[float, float, float]:
         """A non-zero vector ``[x, y, z]`` (bare numbers), normalised to unit length."""
-        value = self._get(key, default)
+        value = self.get(key, default)
         where = f"{self.where}.{key}"
         if (
             not isinstance(value, (list, tuple))
@@ -325,14 +326,14 @@ class BlockReader:
 
     def whole(self, key: str, minimum: int, default: object = _REQUIRED) -> int:
         """A whole number >= ``minimum``."""
-        value = self._get(key, default)
+        value = self.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
             raise ConfigError(f"expected a whole number >= {minimum}, got {value!r}", f"{self.where}.{key}")
         return value
 
     def wholes(self, key: str, count: int, minimum: int, default: object = _REQUIRED) -> tuple[int, ...]:
         """A list of ``count`` whole numbers >= ``minimum``."""
-        value = self._get(key, default)
+        value = self.get(key, default)
         if not (
             isinstance(value, (list, tuple))
             and len(value) == count
@@ -343,21 +344,21 @@ class BlockReader:
 
     def choice(self, key: str, choices: tuple[str, ...], default: object = _REQUIRED) -> str:
         """One of ``choices``."""
-        value = self._get(key, default)
+        value = self.get(key, default)
         if value not in choices:
             raise ConfigError(f"expected one of {', '.join(choices)}, got {value!r}", f"{self.where}.{key}")
         return str(value)
 
     def boolean(self, key: str, default: object = _REQUIRED) -> bool:
         """``true`` or ``false``."""
-        value = self._get(key, default)
+        value = self.get(key, default)
         if not isinstance(value, bool):
             raise ConfigError(f"expected true or false, got {value!r}", f"{self.where}.{key}")
         return value
 
     def mapping(self, key: str, accepted: tuple[str, ...]) -> BlockReader:
         """A nested mapping with the ``accepted`` keys, as a reader of its own."""
-        return BlockReader(self._get(key, _REQUIRED), f"{self.where}.{key}", accepted)
+        return BlockReader(self.get(key, _REQUIRED), f"{self.where}.{key}", accepted)
 
 
 def perpendicular_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

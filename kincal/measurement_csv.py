@@ -28,13 +28,12 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from kincal.atomic import write_text_atomic
 from kincal.errors import MeasurementFileError
 
 MARKER = "# kincal simulated measurement"
@@ -78,16 +77,7 @@ def write_measurement_csv(
         ",".join(("sample", *columns)),
     ]
     lines += [",".join((str(i), *(repr(float(v)) for v in row))) for i, row in enumerate(readings)]
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8", newline="") as stream:
-            stream.write("\n".join(lines) + "\n")
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, "\n".join(lines) + "\n")
 
 
 def read_measurement_csv(
