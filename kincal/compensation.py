@@ -59,7 +59,7 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 from scipy.spatial.transform import Rotation
 
-from kincal.errors import CompensationError, ConfigError, OutsideWorkspaceError, UnknownNameError
+from kincal.errors import CompensationError, ConfigError, UnknownNameError
 from kincal.identification import Identification
 from kincal.kinematics import TASK_INDEX, Kinematics
 from kincal.least_squares import Estimate, refine_nonlinear, solve_linear
@@ -207,11 +207,12 @@ class NcModel:
             target[:, :3, :3] = Rotation.from_rotvec(-correction[:, 3:]).as_matrix() @ target[:, :3, :3]
         return target
 
-    def configurations(self, poses: np.ndarray) -> np.ndarray:
-        """The NC model's configurations (N, n_q) for the target poses, corrected (C) or not.
+    def plan(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The NC model's configurations (N, n_q) for the target poses, and the corrections ``d`` (N, 6).
 
-        The actuated columns are the commands; the passive ones are a start guess for the real
-        machine.
+        The actuated columns of the configurations are the commands; the passive ones are a
+        start guess for the real machine. Without extra ES, ``d = 0`` and the configurations are
+        ``IK(x; e_nc)``; with them, ``IK(x'; e_nc)`` at the corrected targets ``x'``.
 
         Raises:
             OutsideWorkspaceError, ConvergenceError, SingularPoseError: a target outside the
@@ -220,10 +221,15 @@ class NcModel:
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
         q = self.nominal_configurations(poses)
         if not self.compensation.extra:
-            return q
+            return q, np.zeros((len(poses), 6))
         d = self.correction(poses, q)
         # the corrected targets may leave the box by a few µm at its faces: the targets were checked
-        return self.kinematics.solve_inverse(self.corrected_targets(poses, d), self.compensation.nc_values, guess=q, check_workspace=False)
+        corrected = self.kinematics.solve_inverse(self.corrected_targets(poses, d), self.compensation.nc_values, guess=q, check_workspace=False)
+        return corrected, d
+
+    def configurations(self, poses: np.ndarray) -> np.ndarray:
+        """The configurations of :meth:`plan` (N, n_q)."""
+        return self.plan(poses)[0]
 
     def commands(self, poses: np.ndarray) -> np.ndarray:
         """The actuator commands (N, n_a) the NC sends for the target poses."""
@@ -350,8 +356,8 @@ def identify_nc_subset(identification: Identification, free_instrument_errors: b
 
     Returns:
         An :class:`Identification` like the full one, with the restricted pruning and estimates
-        (parameter indices are those of the full vector; ``values()`` is the full identification's
-        on the held instrument ES, zero on the non-nc machine ES).
+        (parameter indices are those of the full vector, ``values()`` is zero off the kept nc
+        parameters; the held instrument ES keep the full identification's values).
 
     Raises:
         IdentifiabilityError, SolverError: as :func:`kincal.identification.identify`.
@@ -516,12 +522,13 @@ def correction_table(nc: NcModel, shape: Sequence[int]) -> CorrectionTable:
 
 @dataclass(frozen=True)
 class SetupResidual:
-    """The residual readings of one instrument set-up, with a compensation, on the true machine.
+    """Residual readings of an ideal instrument when the compensated NC drives the true machine.
 
     Attributes:
         label: ``instrument/setup``.
         angles: the angle of each sample (rad; a ball-bar circle's ``θ``), or the sample index.
-        values: (samples, reading_size) reading minus the reading at the target, ideal instrument, SI.
+        values: (samples, reading_size) the reading minus the reading at the target (for a
+            ball bar the radial error), instrument ES zero, SI.
     """
 
     label: str
@@ -541,15 +548,20 @@ class SetupResidual:
 
 @dataclass(frozen=True)
 class StrategyResidual:
-    """One strategy's residual error.
+    """One strategy's residual error on the true machine.
 
     Attributes:
         compensation: the compensation.
-        setups: the residual on each set-up of the experiment, by ``instrument/setup`` label.
+        circles: the radial error of the tool point on each circle of the experiment (a set-up
+            with ``table_ball``, ``radius``, ``u``, ``v``: the ball bar), by ``instrument/setup``.
+        setups: the residual readings of every set-up as the experiment defines it (a tool ball
+            away from the tool point also sees the tool's rotation, which a machine that does not
+            command rotations cannot correct).
         validation: (N,) tool position error ``|p_actual - p_target|`` on the validation poses, m.
     """
 
     compensation: Compensation
+    circles: dict[str, SetupResidual]
     setups: dict[str, SetupResidual]
     validation: np.ndarray
 
@@ -564,8 +576,8 @@ class StrategyResidual:
         return float(self.validation.max())
 
 
-def validation_poses(machine: Machine, count: int = 200, seed: int = 20240501, margin: float = 0.0) -> np.ndarray:
-    """``count`` random tool poses (N, 4, 4), uniform in the workspace box (shrunk by ``margin`` per side, a fraction).
+def validation_poses(machine: Machine, count: int = 200, seed: int = 20240501) -> np.ndarray:
+    """``count`` random tool poses (N, 4, 4), uniform in the workspace box.
 
     Raises:
         ConfigError: the machine has no workspace box.
@@ -573,8 +585,7 @@ def validation_poses(machine: Machine, count: int = 200, seed: int = 20240501, m
     if machine.workspace is None:
         raise ConfigError(f"machine '{machine.name}' has no workspace box to draw validation poses from")
     rng = np.random.default_rng(seed)
-    size = machine.workspace.size * (1.0 - 2.0 * margin)
-    task = machine.workspace.center + (rng.random((count, len(size))) - 0.5) * size
+    task = machine.workspace.center + (rng.random((count, len(machine.workspace.size))) - 0.5) * machine.workspace.size
     return poses_from_task(machine.task, task)
 
 
@@ -592,20 +603,55 @@ def true_machine_errors(identification: Identification) -> np.ndarray:
     return identification.true_values[: identification.kinematics.n_e]
 
 
+def actual_poses(nc: NcModel, poses: np.ndarray, e_true: np.ndarray) -> np.ndarray:
+    """Where the true machine's tool goes (N, 4, 4) when the NC is told to go to ``poses``."""
+    q = nc.configurations(poses)
+    return machine_motion(nc.kinematics, q[:, nc.kinematics.actuated_index], e_true, guess=q)
+
+
 def position_errors(nc: NcModel, poses: np.ndarray, e_true: np.ndarray) -> np.ndarray:
     """``|p_actual - p_target|`` (N,) when the NC drives the true machine to ``poses``, m."""
-    q = nc.configurations(poses)
-    actual = machine_motion(nc.kinematics, q[:, nc.kinematics.actuated_index], e_true, guess=q)
-    return np.linalg.norm(actual[:, :3, 3] - np.asarray(poses)[:, :3, 3], axis=1)
+    return np.linalg.norm(actual_poses(nc, poses, e_true)[:, :3, 3] - np.asarray(poses)[:, :3, 3], axis=1)
+
+
+def circle_residual(
+    nc: NcModel, e_true: np.ndarray, centre: np.ndarray, radius: float, u: np.ndarray, v: np.ndarray, angles: np.ndarray,
+    label: str = "circle",
+) -> SetupResidual:
+    """An ideal ball bar's radial error with its ball at the tool point: ``|p_actual - c| - L``.
+
+    The NC is told to move the tool point round ``c + L (cos θ u + sin θ v)`` (tool orientation
+    the identity, as a translational machine's); the true machine's tool point is ``p_actual``.
+    """
+    angles = np.asarray(angles, dtype=float)
+    targets = np.tile(np.eye(4), (len(angles), 1, 1))
+    targets[:, :3, 3] = np.asarray(centre) + radius * (np.cos(angles)[:, None] * np.asarray(u) + np.sin(angles)[:, None] * np.asarray(v))
+    actual = actual_poses(nc, targets, e_true)
+    radial = np.linalg.norm(actual[:, :3, 3] - np.asarray(centre), axis=1) - radius
+    return SetupResidual(label, angles, radial[:, None])
+
+
+def _is_circle(setup: object) -> bool:
+    return all(hasattr(setup, name) for name in ("table_ball", "radius", "u", "v", "angles"))
+
+
+def circle_residuals(nc: NcModel, identification: Identification, e_true: np.ndarray) -> dict[str, SetupResidual]:
+    """:func:`circle_residual` on every circle set-up of the experiment (same centre, radius, plane, samples)."""
+    result: dict[str, SetupResidual] = {}
+    for entry in identification.experiment.setups:
+        setup = entry.setup
+        if _is_circle(setup):
+            label = f"{entry.instrument_label}/{setup.label}"
+            result[label] = circle_residual(nc, e_true, np.array(setup.table_ball), setup.radius, np.array(setup.u), np.array(setup.v), setup.angles(), label)
+    return result
 
 
 def setup_residuals(nc: NcModel, identification: Identification, e_true: np.ndarray) -> dict[str, SetupResidual]:
-    """The residual readings of every set-up of the experiment with an ideal instrument (zero instrument ES)."""
+    """The residual readings of every set-up of the experiment, as it defines them, with an ideal instrument (zero instrument ES)."""
     result: dict[str, SetupResidual] = {}
     for entry, setup_model in zip(identification.experiment.setups, identification.model.setups):
         poses = setup_model.poses
-        q = nc.configurations(poses)
-        actual = machine_motion(nc.kinematics, q[:, nc.kinematics.actuated_index], e_true, guess=q)
+        actual = actual_poses(nc, poses, e_true)
         instrument, setup = setup_model.instrument, setup_model.setup
         zero = np.zeros(len(setup_model.errors))
         values = instrument.evaluate(setup, actual, zero) - instrument.evaluate(setup, poses, zero)
@@ -617,9 +663,9 @@ def setup_residuals(nc: NcModel, identification: Identification, e_true: np.ndar
 
 def compare_strategies(
     identification: Identification, strategies: Sequence[str] = STRATEGIES, extra: Sequence[str] | None = None,
-    validation: int = 200, seed: int = 20240501,
+    validation: int = 200, seed: int = 20240501, free_instrument_errors: bool = False,
 ) -> list[StrategyResidual]:
-    """Each strategy's residual on the experiment's set-ups and on random validation poses.
+    """Each strategy's residual on the experiment's circles and set-ups and on random validation poses.
 
     The true machine is the experiment's simulated one; the validation poses are drawn
     uniformly in the workspace (none is an identification pose).
@@ -630,6 +676,7 @@ def compare_strategies(
         extra: C's extra ES (default :func:`default_extra`).
         validation: the number of validation poses.
         seed: their random seed.
+        free_instrument_errors: B refits the instrument ES too (see :func:`identify_nc_subset`).
 
     Raises:
         CompensationError: measured data (no true machine), or a bad strategy or extra ES.
@@ -637,28 +684,14 @@ def compare_strategies(
     e_true = true_machine_errors(identification)
     poses = validation_poses(identification.experiment.machine, validation, seed)
     results = []
-    restricted = identify_nc_subset(identification) if "B" in strategies else None
     for strategy in strategies:
         if strategy == "B":
-            compensation = strategy_b(identification, restricted)
+            compensation = strategy_b(identification, identify_nc_subset(identification, free_instrument_errors))
         else:
             compensation = compensate(identification, strategy, extra if strategy == "C" else None)
         nc = NcModel(identification.kinematics, compensation)
-        results.append(StrategyResidual(compensation, setup_residuals(nc, identification, e_true), position_errors(nc, poses, e_true)))
+        results.append(StrategyResidual(
+            compensation, circle_residuals(nc, identification, e_true), setup_residuals(nc, identification, e_true),
+            position_errors(nc, poses, e_true),
+        ))
     return results
-
-
-def check_targets(kinematics: Kinematics, poses: np.ndarray) -> None:
-    """Raise :class:`OutsideWorkspaceError` for the first target outside the workspace box (its sample is named)."""
-    workspace = kinematics.machine.workspace
-    if workspace is None:
-        return
-    coordinates = kinematics.task_coordinates(poses)
-    inside = workspace.contains(coordinates)
-    if not inside.all():
-        first = int(np.argmin(inside))
-        shown = ", ".join(f"{c}={v:.6g}" for c, v in zip(kinematics.machine.task, coordinates[first]))
-        raise OutsideWorkspaceError(
-            f"sample {first}: target ({shown}) is outside the workspace {workspace.center.tolist()} ± {(workspace.size / 2).tolist()}",
-            pose=coordinates[first], sample=first,
-        )

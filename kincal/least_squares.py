@@ -101,6 +101,8 @@ def refine_nonlinear(
         sigma: the 1-sigma noise of each reading.
         max_iterations: the most model evaluations (each also evaluates the Jacobian).
 
+    It stops when a step changes no parameter by more than 1e-10 of its scale.
+
     Raises:
         SolverError: the solver did not converge.
     """
@@ -115,7 +117,7 @@ def refine_nonlinear(
 
     result = least_squares(
         lambda x: -evaluate(x)[0] / sigma, start, jac=lambda x: evaluate(x)[1] / sigma[:, None], method="lm",
-        x_scale=scale, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=max_iterations,
+        x_scale=scale, xtol=1e-10, ftol=1e-15, gtol=1e-15, max_nfev=max_iterations,
     )
     if result.status <= 0:
         raise SolverError(f"nonlinear least squares did not converge: {result.message}")

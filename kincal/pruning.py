@@ -134,10 +134,13 @@ def prune(
             break
         accept(remaining[best])
     kept = sorted(candidates[k] for k in kept_local)
-    for local in remaining:
+    merged = [candidates[local] for local in remaining]
+    all_coefficients = np.linalg.lstsq(matrix[:, kept], matrix[:, merged], rcond=None)[0] if merged else np.zeros((len(kept), 0))
+    kept_norms = norms[[candidates.index(k) for k in kept]]
+    for column, local in enumerate(remaining):
         j = candidates[local]
-        coefficients, *_ = np.linalg.lstsq(matrix[:, kept], matrix[:, j], rcond=None)
-        weights = np.abs(coefficients) * norms[[candidates.index(k) for k in kept]]
+        coefficients = all_coefficients[:, column]
+        weights = np.abs(coefficients) * kept_norms
         significant = {kept[i]: float(coefficients[i]) for i in np.argsort(-weights) if weights[i] > 0.05 * weights.max()}
         orthogonal = float(np.linalg.norm(residual[:, local]))
         names = ", ".join(f"{parameters[k].name} ({c:+.3g})" for k, c in significant.items())

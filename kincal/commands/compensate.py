@@ -1,0 +1,148 @@
+"""``kincal compensate EXPERIMENT.yaml --trajectory POSES.csv --out commands.csv``: corrected actuator commands.
+
+Identifies the experiment's machine, builds the NC of the chosen strategy (``docs/compensation.md``)
+and turns each tool pose of the trajectory into the actuator commands that NC sends. Optionally
+writes the NC parameter file, strategy C's correction table, the calibrated machine, and, for a
+simulated experiment, prints every strategy's residual error and plots the radial error on a circle.
+Every output is computed first and written atomically; on an error nothing is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from kincal.commands import registry_from
+from kincal.compensation import STRATEGIES, NcModel, compare_strategies, compensate, correction_table
+from kincal.errors import CompensationError, ConfigError, PoseError
+from kincal.experiment import load_experiment
+from kincal.identification import identify
+from kincal.nc_parameters import (
+    COMMANDS_MARKER,
+    NC_MARKER,
+    TABLE_MARKER,
+    check_writable,
+    commands_text,
+    correction_table_text,
+    nc_parameters_text,
+    read_trajectory,
+    write_all,
+    write_calibrated_machine,
+)
+from kincal.report_units import display_value
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "compensate", help="turn a trajectory of tool poses into compensated actuator commands",
+        description="Identify the experiment, build the compensated NC (strategy A, B or C of docs/compensation.md) and "
+        "write the actuator commands for each tool pose of the trajectory.",
+    )
+    parser.add_argument("experiment", type=Path, help="the experiment file (YAML)")
+    parser.add_argument("--trajectory", type=Path, required=True, metavar="POSES.csv",
+                        help="tool poses, one per row; columns: the machine's task coordinates (x,y,z in m; rx,ry,rz in rad)")
+    parser.add_argument("--out", type=Path, required=True, metavar="COMMANDS.csv",
+                        help="the commands: sample, the target, one column per actuated joint (m or rad), the correction d_*")
+    parser.add_argument("--strategy", choices=STRATEGIES, default="C",
+                        help="none: nominal NC; A: full identification, nc subset; B: identification of the nc subset; "
+                        "C: A plus the extended inverse kinematics (default)")
+    parser.add_argument("--extra", nargs="+", metavar="ES",
+                        help="strategy C: the error sources the extended inverse kinematics compensates "
+                        "(default: the machine's nc_model.extended, else every identified error source outside the NC model)")
+    parser.add_argument("--nc-parameters", type=Path, metavar="NC.yaml", help="also write the NC parameter file")
+    parser.add_argument("--table", type=Path, metavar="TABLE.csv", help="strategy C: also write the correction over a grid of the workspace")
+    parser.add_argument("--table-shape", type=int, nargs="+", metavar="N",
+                        help="nodes per task coordinate of the table (default: the experiment's EIJ grid, else 5 each)")
+    parser.add_argument("--calibrated-machine", type=Path, metavar="DIR",
+                        help="also write the calibrated machine (URDF + YAML, errors of the full identification) into DIR")
+    parser.add_argument("--residuals", action="store_true",
+                        help="simulated experiments: print the residual error of every strategy (circles, validation poses)")
+    parser.add_argument("--plot", type=Path, metavar="PLOT.png",
+                        help="simulated experiments: plot the radial error of every strategy on a circle (see --circle)")
+    parser.add_argument("--circle", metavar="INSTRUMENT/SETUP", help="the circle of --plot (default: the first ball-bar set-up)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    experiment = load_experiment(args.experiment, registry_from(args))
+    machine = experiment.machine
+    if args.extra and args.strategy != "C":
+        raise CompensationError(f"--extra is for strategy C, not {args.strategy}")
+    if args.table and args.strategy != "C":
+        raise CompensationError(f"--table is strategy C's correction; strategy {args.strategy} has none")
+    trajectory = read_trajectory(args.trajectory, machine)
+    for path, marker in ((args.out, COMMANDS_MARKER), (args.nc_parameters, NC_MARKER), (args.table, TABLE_MARKER)):
+        if path is not None:
+            check_writable(path, marker)
+    if args.out.resolve() == args.trajectory.resolve():
+        raise CompensationError("--out is the trajectory itself; write the commands to another file", str(args.out))
+
+    identification = identify(experiment)
+    compensation = compensate(identification, args.strategy, args.extra)
+    nc = NcModel(identification.kinematics, compensation)
+    poses = trajectory.poses(machine)
+    try:
+        configurations, corrections = nc.plan(poses)
+    except PoseError as error:
+        raise type(error)(error.message, error.pose, error.sample, trajectory.where(error.sample)) from error
+    commands = configurations[:, identification.kinematics.actuated_index]
+
+    outputs = []
+    nc_name = args.nc_parameters.name if args.nc_parameters else ""
+    outputs.append((args.out, commands_text(trajectory, compensation, commands, corrections, nc_name), COMMANDS_MARKER))
+    if args.table:
+        shape = args.table_shape or (list(experiment.grid_shape) if experiment.grid_shape else [5] * len(machine.task))
+        if len(shape) != len(machine.task):
+            raise ConfigError(f"--table-shape needs {len(machine.task)} numbers ({' '.join(machine.task)}), got {len(shape)}")
+        outputs.append((args.table, correction_table_text(correction_table(nc, shape), compensation), TABLE_MARKER))
+    if args.nc_parameters:
+        text = nc_parameters_text(compensation, str(args.experiment), args.table.name if args.table else None)
+        outputs.append((args.nc_parameters, text, NC_MARKER))
+    results = None
+    if args.residuals or args.plot:
+        results = compare_strategies(identification, extra=args.extra)
+    plot = None
+    if args.plot:
+        from kincal.residual_plots import curves_for, radial_error_figure
+
+        circles = list(results[0].circles)
+        if not circles:
+            raise CompensationError("--plot needs a circle set-up (a ball bar) in the experiment")
+        circle = args.circle or circles[0]
+        plot = radial_error_figure(curves_for(results, circle), f"{machine.name}: radial error of the tool point on circle {circle}")
+        if args.plot.suffix.lower() != ".png":
+            raise CompensationError("the plot is a PNG: give a file name ending in .png", str(args.plot))
+
+    write_all(outputs)
+    if plot is not None:
+        from kincal.nc_parameters import write_atomic
+
+        write_atomic(args.plot, plot)
+    machine_file = None
+    if args.calibrated_machine:
+        machine_file = write_calibrated_machine(
+            args.calibrated_machine, machine, identification.values(), note=f"identified from {args.experiment}",
+        )
+
+    print(f"strategy  {compensation.label}: {len(commands)} poses -> {args.out}")
+    for i, p in enumerate(machine.parameters):
+        if compensation.nc_values[i] != 0.0 or i in compensation.extra:
+            value, unit = display_value(compensation.nc_values[i] + compensation.extra_values[i], p.kind)
+            role = "extended" if i in compensation.extra else "nc"
+            print(f"  {p.index:>3}  {p.name:<24} {value:>12.4f} {unit:<3}  {role}")
+    for path in (args.nc_parameters, args.table, args.plot, machine_file):
+        if path is not None:
+            print(f"wrote     {path}")
+    if results is not None and args.residuals:
+        print_residuals(results)
+    return 0
+
+
+def print_residuals(results: list) -> None:
+    """The residual table: radial error on each circle (p-v / rms) and validation position error (rms / max), µm."""
+    circles = list(results[0].circles)
+    header = "".join(f"{c + ' p-v/rms':>22}" for c in circles)
+    print(f"\nresidual error (µm), tool point, true machine\n  {'strategy':<28}{header}{'validation rms/max':>22}")
+    for result in results:
+        cells = "".join(f"{r.peak_to_valley * 1e6:>13.3f} /{r.rms * 1e6:>7.3f}" for r in result.circles.values())
+        print(f"  {result.compensation.label[:28]:<28}{cells}{result.validation_rms * 1e6:>13.3f} /{result.validation_max * 1e6:>7.3f}")

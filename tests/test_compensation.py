@@ -1,0 +1,386 @@
+"""Compensation: the NC model, strategies A/B/C, residual error, output files, ``kincal compensate``."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kincal import CompensationError, ConfigError, Kinematics, MeasurementFileError, UnknownNameError, load_machine
+from kincal.compensation import (
+    Compensation,
+    NcModel,
+    compare_strategies,
+    compensate,
+    correction_table,
+    exact_commands,
+    identify_nc_subset,
+    machine_extended,
+    position_errors,
+    strategy_b,
+    strategy_c,
+    validation_poses,
+)
+from kincal.experiment import load_experiment
+from kincal.identification import identify
+from kincal.measurement_model import MeasurementModel
+from kincal.nc_parameters import (
+    read_nc_parameters,
+    read_trajectory,
+    write_atomic,
+    write_calibrated_machine,
+    write_correction_table,
+    write_nc_parameters,
+)
+from kincal.residual_plots import curves_for, write_radial_error_plot
+from kincal.task_poses import poses_from_task
+
+MACHINES = Path(__file__).resolve().parent.parent / "machines"
+
+PAPER = MACHINES / "tsai_pkm" / "paper_experiment.yaml"
+YZ = "bb/B"  # the paper's circle in the YZ plane (set-up B of the experiment)
+
+
+def experiment_file(folder: Path, true_errors: dict[str, str], noise: str = "none", name: str = "experiment.yaml") -> Path:
+    """The paper's experiment with other true errors (and noise)."""
+    text = PAPER.read_text(encoding="utf-8")
+    text = text[: text.index("  true_errors:")] + "  true_errors:\n"
+    text += "".join(f"    {key}: {value}\n" for key, value in true_errors.items()) + f"  noise: {noise}\n  seed: 3\n"
+    path = folder / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def paper():
+    """The paper's test case, identified once."""
+    return identify(load_experiment(PAPER))
+
+
+@pytest.fixture(scope="module")
+def paper_results(paper):
+    """Residuals of none, A, B and C (C with the paper's torsion alone)."""
+    return {r.compensation.strategy: r for r in compare_strategies(paper, extra=["back_torsion"])}
+
+
+@pytest.fixture(scope="module")
+def nc_only(tmp_path_factory):
+    """Noise-free, with true errors the NC's vector kinematics can represent (ground, platform, actuators)."""
+    true = {
+        "left_ground_axial": "50 um", "back_ground_axial": "60 um", "right_ground_y": "40 um",
+        "left_actuator": "30 um", "right_actuator": "-20 um", "back_actuator": "25 um",
+    }
+    return identify(load_experiment(experiment_file(tmp_path_factory.mktemp("nc_only"), true)))
+
+
+def _cli(argv: list[str]) -> int:
+    import kincal.cli as cli
+
+    if "compensate" not in cli.COMMANDS:  # until the lead registers the command
+        cli.COMMANDS = (*cli.COMMANDS, "compensate")
+    return cli.main(argv)
+
+
+# ----------------------------------------------------------------------------------- exactness
+
+
+@pytest.mark.parametrize("strategy", ["A", "B"])
+def test_nc_representable_errors_are_compensated_exactly(nc_only, strategy):
+    compensation = compensate(nc_only, strategy)
+    result = compare_strategies(nc_only, strategies=[strategy])[0]
+    assert result.compensation.strategy == strategy
+    assert max(np.abs(c.values).max() for c in result.circles.values()) < 1e-9
+    assert max(np.abs(s.values).max() for s in result.setups.values()) < 1e-9
+    assert result.validation_max < 1e-9
+    assert np.count_nonzero(compensation.nc_values) > 0
+
+
+def test_uncompensated_nc_only_errors_are_large(nc_only):
+    result = compare_strategies(nc_only, strategies=["none"])[0]
+    assert result.validation_max > 20e-6
+
+
+def _c_case(machine, scale: float):
+    nc, extra_values = np.zeros(len(machine.parameters)), np.zeros(len(machine.parameters))
+    for name, value in {"left_ground_axial": 50e-6, "back_actuator": 30e-6, "right_ground_z": -40e-6}.items():
+        nc[machine.parameter_index(name)] = scale * value
+    extra = {"back_torsion": math.radians(0.05), "right_bend_x": math.radians(0.01), "left_ground_spider": 20e-6, "left_torsion": math.radians(-0.03)}
+    for name, value in extra.items():
+        extra_values[machine.parameter_index(name)] = scale * value
+    index = tuple(machine.parameter_index(name) for name in extra)
+    return Compensation(machine, "C", nc, index, extra_values)
+
+
+def test_linear_correction_matches_exact_compensation_to_second_order(tsai):
+    machine, kinematics = tsai
+    poses = validation_poses(machine, 30, seed=5)
+    differences, misses, uncorrected = [], [], []
+    for scale in (1.0, 0.5):
+        compensation = _c_case(machine, scale)
+        truth = compensation.nc_values + compensation.extra_values  # the machine is exactly the NC's extended model
+        nc = NcModel(kinematics, compensation)
+        q = nc.configurations(poses)
+        differences.append(np.abs(q[:, kinematics.actuated_index] - exact_commands(kinematics, poses, truth, guess=q)).max())
+        misses.append(position_errors(nc, poses, truth).max())
+        uncorrected.append(position_errors(NcModel(kinematics, dataclasses.replace(compensation, strategy="A", extra=(), extra_values=None)), poses, truth).max())
+    assert differences[0] / differences[1] == pytest.approx(4.0, rel=0.05)  # halving the errors quarters the difference
+    assert misses[0] / misses[1] == pytest.approx(4.0, rel=0.05)
+    assert uncorrected[0] / uncorrected[1] == pytest.approx(2.0, rel=0.05)  # without C the miss is first order
+    assert misses[0] < 1e-3 * uncorrected[0]
+
+
+def test_correction_function_and_table_match_the_correction(tsai):
+    machine, kinematics = tsai
+    nc = NcModel(kinematics, _c_case(machine, 1.0))
+    poses = validation_poses(machine, 6, seed=2)
+    q = nc.nominal_configurations(poses)
+    direct = nc.correction(poses, q)
+    function = nc.correction_function()
+    assert function.name_in() == ["q"] and function.name_out() == ["d"]
+    assert np.abs(np.array(function(q.T)).T - direct).max() < 1e-15
+    table = correction_table(nc, (4, 4, 5))
+    assert np.array_equal(table.values.reshape(-1, 3), nc.correction(poses_from_task(machine.task, table.nodes))[:, :3])
+    inside = kinematics.task_coordinates(poses)
+    error = np.abs(table.interpolate(inside) - direct[:, :3]).max()
+    assert error < 0.05 * np.abs(direct[:, :3]).max()
+
+
+def test_compensating_twice_changes_nothing(paper, tmp_path):
+    """The commands of an already-compensated plan (its command file read back as a trajectory) are the same."""
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text("x,y,z\n0,0,-0.9\n0.1,0.05,-1.0\n-0.19,0.19,-0.52\n0.05,-0.1,-1.2\n", encoding="utf-8")
+    first, second = tmp_path / "first.csv", tmp_path / "second.csv"
+    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(first), "--extra", "back_torsion",
+                 "--nc-parameters", str(tmp_path / "nc.yaml")]) == 0
+    assert _cli(["compensate", str(PAPER), "--trajectory", str(first), "--out", str(second), "--extra", "back_torsion"]) == 0
+    rows = [line for line in first.read_text().splitlines() if not line.startswith("#")]
+    again = [line for line in second.read_text().splitlines() if not line.startswith("#")]
+    assert rows == again and len(rows) == 5
+    # the NC parameter file, read back, drives the NC to the same commands
+    machine = paper.experiment.machine
+    compensation = read_nc_parameters(tmp_path / "nc.yaml", machine)
+    poses = read_trajectory(trajectory, machine).poses(machine)
+    commands = NcModel(paper.kinematics, compensation).commands(poses)
+    written = np.array([[float(v) for v in row.split(",")[4:7]] for row in rows[1:]])
+    assert np.array_equal(commands, written)
+    original = strategy_c(paper, ["back_torsion"])
+    assert np.array_equal(NcModel(paper.kinematics, original).commands(poses), commands)
+
+
+# ----------------------------------------------------------------------------------- the paper's case
+
+
+def test_paper_ordering_on_the_yz_circle_and_validation(paper_results):
+    circle = {s: paper_results[s].circles[YZ].peak_to_valley for s in ("none", "A", "B", "C")}
+    # A corrects ES 3 and 7, which move the tool only along x on this circle (x = 0): no better, no worse
+    assert circle["A"] <= circle["none"] + 1e-8
+    assert circle["A"] > circle["B"] > circle["C"]
+    assert circle["C"] < 1e-6  # ES 22 (the bend) has no effect on the plane x = 0; ES 33 is corrected
+    validation = [paper_results[s].validation_rms for s in ("none", "A", "B", "C")]
+    assert validation == sorted(validation, reverse=True) and len(set(validation)) == 4
+
+
+def test_strategy_a_writes_only_the_nc_values(paper):
+    compensation = compensate(paper, "A")
+    machine = paper.experiment.machine
+    names = {machine.parameters[i].name for i in np.flatnonzero(np.abs(compensation.nc_values) > 1e-9)}
+    assert names == {"left_ground_axial", "back_ground_axial"}
+    assert compensation.nc_values[machine.parameter_index("left_ground_axial")] == pytest.approx(50e-6, rel=1e-6)
+
+
+def test_strategy_b_fits_only_nc_parameters(paper):
+    restricted = identify_nc_subset(paper)
+    machine = paper.experiment.machine
+    n_machine = len(machine.parameters)
+    assert all(machine.parameters[j].nc for j in restricted.pruning.kept)
+    free = identify_nc_subset(paper, free_instrument_errors=True)
+    assert any(j >= n_machine for j in free.pruning.kept)
+    # fitted freely, the ball bar's own ES absorb a translation that the NC then wrongly applies
+    held, loose = (compare_strategies(paper, strategies=["B"], free_instrument_errors=f)[0] for f in (False, True))
+    assert loose.circles[YZ].peak_to_valley > 10 * held.circles[YZ].peak_to_valley
+    assert strategy_b(paper, restricted).fit is restricted
+
+
+def test_plot_of_the_four_curves(paper_results, tmp_path):
+    path = write_radial_error_plot(tmp_path / "yz.png", curves_for(list(paper_results.values()), YZ), "YZ circle")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["yz.png"]
+    with pytest.raises(CompensationError, match="unknown circle 'bb/Q'; available: bb/A, bb/B, bb/C"):
+        curves_for(list(paper_results.values()), "bb/Q")
+
+
+# ----------------------------------------------------------------------------------- files
+
+
+def test_nc_parameter_file_round_trip_and_bad_files(paper, tmp_path):
+    machine = paper.experiment.machine
+    compensation = strategy_c(paper, ["back_torsion", "right_bend_x"])
+    path = tmp_path / "nc.yaml"
+    write_nc_parameters(path, compensation, "paper_experiment.yaml", "table.csv")
+    back = read_nc_parameters(path, machine)
+    assert back.strategy == "C" and back.extra_names == ("back_torsion", "right_bend_x")
+    assert np.array_equal(back.nc_values, compensation.nc_values) and np.array_equal(back.extra_values, compensation.extra_values)
+    text = path.read_text()
+    for old, new, error, message in [
+        ("name: left_ground_y,", "name: left_ground_w,", UnknownNameError, "unknown error source 'left_ground_w'; available: left_ground_y"),
+        ("name: left_ground_y,", "name: left_torsion,", CompensationError, "'left_torsion' is not in the NC model"),
+        ("machine: tsai_pkm", "machine: arm6r", ConfigError, "the file is for machine 'arm6r'"),
+        ("  - {name: left_ground_y, index: 1, unit: m, value: ", "  - {name: left_ground_y, index: 1, unit: rad, value: ", ConfigError, "'left_ground_y' is in m"),
+        ("name: back_torsion,", "name: back_actuator,", CompensationError, "'back_actuator' is already in the NC model"),
+    ]:
+        assert old in text
+        bad = tmp_path / "bad.yaml"
+        bad.write_text(text.replace(old, new, 1))
+        with pytest.raises(error, match=message):
+            read_nc_parameters(bad, machine)
+    truncated = "\n".join(line for line in text.splitlines() if "left_ground_z" not in line)
+    bad.write_text(truncated)
+    with pytest.raises(ConfigError, match="missing nc parameter 'left_ground_z'"):
+        read_nc_parameters(bad, machine)
+
+
+def test_correction_table_file(tsai, tmp_path):
+    machine, kinematics = tsai
+    compensation = _c_case(machine, 1.0)
+    table = correction_table(NcModel(kinematics, compensation), (3, 3, 4))
+    path = tmp_path / "table.csv"
+    write_correction_table(path, table, compensation)
+    lines = path.read_text().splitlines()
+    assert lines[0] == "# kincal correction table"
+    rows = [line for line in lines if not line.startswith("#")]
+    assert rows[0] == "x,y,z,d_x,d_y,d_z" and len(rows) == 1 + 36
+    values = np.array([[float(v) for v in row.split(",")] for row in rows[1:]])
+    assert np.array_equal(values[:, :3], table.nodes) and np.array_equal(values[:, 3:], table.values.reshape(-1, 3))
+
+
+def test_atomic_write_keeps_foreign_files_and_leaves_nothing_half_written(tmp_path, monkeypatch):
+    foreign = tmp_path / "commands.csv"
+    foreign.write_text("x,y,z\n1,2,3\n")
+    with pytest.raises(CompensationError, match="refusing to overwrite a file kincal did not write"):
+        write_atomic(foreign, "# kincal compensated commands\n", "# kincal compensated commands")
+    assert foreign.read_text() == "x,y,z\n1,2,3\n"
+    target = tmp_path / "nc.yaml"
+    target.write_text("# kincal NC parameters\nold\n")
+
+    def failing_replace(source, destination):
+        raise OSError("disk full")
+
+    monkeypatch.setattr("kincal.nc_parameters.os.replace", failing_replace)
+    with pytest.raises(OSError, match="disk full"):
+        write_atomic(target, "# kincal NC parameters\nnew\n", "# kincal NC parameters")
+    assert target.read_text() == "# kincal NC parameters\nold\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["commands.csv", "nc.yaml"]
+
+
+def test_calibrated_machine_reproduces_the_true_readings_within_noise(tmp_path):
+    true = {"left_ground_axial": "50 um", "back_ground_axial": "60 um", "right_bend_x": "0.01 deg", "back_torsion": "0.05 deg"}
+    identification = identify(load_experiment(experiment_file(tmp_path, true, noise="datasheet")))
+    machine = identification.experiment.machine
+    path = write_calibrated_machine(tmp_path / "calibrated", machine, identification.values(), note="test")
+    assert path.name == "tsai_pkm_calibrated.yaml" and (tmp_path / "calibrated" / "tsai_pkm_calibrated.urdf").is_file()
+    calibrated = load_machine(path)
+    assert calibrated.name == "tsai_pkm_calibrated" and calibrated.parameter_names == machine.parameter_names
+    kinematics = Kinematics(calibrated)
+    model = MeasurementModel(kinematics, identification.model.setups, identification.experiment.parameters)
+    e = np.zeros(len(identification.experiment.parameters))
+    e[kinematics.n_e :] = identification.values()[kinematics.n_e :]  # the calibrated machine has no errors left; the bar keeps its own
+    readings = model.readings(e)
+    sigma = identification.sigma
+    noise_free = identification.model.readings(identification.true_values)
+    assert np.abs(readings - noise_free).max() < 3 * sigma.max()
+    assert np.sqrt(np.mean((readings - identification.observed) ** 2)) < 1.5 * sigma.max()
+    # writing again replaces kincal's own files; a foreign file is refused
+    write_calibrated_machine(tmp_path / "calibrated", machine, identification.values())
+    (tmp_path / "calibrated" / "tsai_pkm_calibrated.urdf").write_text("<robot name='mine'/>\n")
+    with pytest.raises(CompensationError, match="refusing to overwrite"):
+        write_calibrated_machine(tmp_path / "calibrated", machine, identification.values())
+
+
+# ----------------------------------------------------------------------------------- bad input
+
+
+def test_extra_error_sources_are_checked(paper):
+    with pytest.raises(UnknownNameError, match="unknown machine error source 'back_twist'; available: left_ground_spider, .*back_torsion"):
+        strategy_c(paper, ["back_twist"])
+    with pytest.raises(UnknownNameError, match="unknown machine error source 'bb_length'"):
+        strategy_c(paper, ["bb_length"])
+    with pytest.raises(CompensationError, match="extra error source 'left_ground_axial' is already in the NC model"):
+        strategy_c(paper, ["left_ground_axial"])
+    with pytest.raises(CompensationError, match="extra error source 'left_bend_y' was not identified \\(unobservable"):
+        strategy_c(paper, ["left_bend_y"])
+    with pytest.raises(CompensationError, match="extra error sources are for strategy C, not A"):
+        compensate(paper, "A", ["back_torsion"])
+    with pytest.raises(CompensationError, match="unknown strategy 'D'; available: none, A, B, C"):
+        compensate(paper, "D")
+
+
+def test_nc_model_block_of_the_machine(tsai):
+    machine, _ = tsai
+    assert machine_extended(machine) is None
+    assert machine_extended(dataclasses.replace(machine, nc_model={"extended": ["back_torsion"]})) == ("back_torsion",)
+    with pytest.raises(ConfigError, match="unknown key 'extend'; accepted: extended"):
+        machine_extended(dataclasses.replace(machine, nc_model={"extend": ["back_torsion"]}))
+    with pytest.raises(UnknownNameError, match="unknown machine error source 'torsion'"):
+        machine_extended(dataclasses.replace(machine, nc_model={"extended": ["torsion"]}))
+    with pytest.raises(CompensationError, match="'back_actuator' is already in the NC model"):
+        machine_extended(dataclasses.replace(machine, nc_model={"extended": ["back_actuator"]}))
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("x,y\n0,0\n", r"poses.csv:1: missing column 'z'; expected: x,y,z"),
+        ("x,y,z,w\n0,0,-0.9,1\n", r"poses.csv:1: unexpected column 'w'"),
+        ("# header\nx,y,z\n0,0,-0.9\n0,nan,-0.9\n", r"poses.csv:4: sample 1: column 'y': 'nan' is not a finite number"),
+        ("x,y,z\n0,0,-0.9\n0,0.1\n", r"poses.csv:3: sample 1: row has 2 fields"),
+        ("x,y,z\n", r"poses.csv: the trajectory has no rows"),
+        ("x,y,z\n0,0,-0.9\n0.1,0.0,-0.9\n0.0,0.5,-0.9\n", r"poses.csv:4: sample 2: target \(0, 0.5, -0.9\) \(x, y, z\) is outside the workspace"),
+    ],
+)
+def test_bad_trajectories_are_named_and_nothing_is_written(tmp_path, capsys, content, message):
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text(content, encoding="utf-8")
+    out, nc_file = tmp_path / "commands.csv", tmp_path / "nc.yaml"
+    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--nc-parameters", str(nc_file)]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("kincal: error: ") and error.count("\n") == 1
+    assert re.search(message, error), error
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["poses.csv"]
+
+
+def test_trajectory_reader_errors_are_typed(tsai, tmp_path):
+    machine, _ = tsai
+    path = tmp_path / "poses.csv"
+    path.write_text("x,y,z\n0,inf,-0.9\n", encoding="utf-8")
+    with pytest.raises(MeasurementFileError, match="poses.csv:2: sample 0: column 'y': 'inf' is not a finite number"):
+        read_trajectory(path, machine)
+
+
+def test_cli_rejects_bad_options(tmp_path, capsys):
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text("x,y,z\n0,0,-0.9\n", encoding="utf-8")
+    out = tmp_path / "commands.csv"
+    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--strategy", "A", "--extra", "back_torsion"]) == 2
+    assert "--extra is for strategy C, not A" in capsys.readouterr().err
+    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--extra", "back_twist"]) == 2
+    assert "unknown machine error source 'back_twist'; available: " in capsys.readouterr().err
+    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(trajectory)]) == 2
+    assert "refusing to overwrite a file kincal did not write" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_cli_writes_every_output(tmp_path, capsys):
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text("x,y,z\n0,0,-0.9\n0.1,0.05,-1.0\n", encoding="utf-8")
+    argv = ["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(tmp_path / "commands.csv"), "--extra", "back_torsion",
+            "--nc-parameters", str(tmp_path / "nc.yaml"), "--table", str(tmp_path / "table.csv"), "--table-shape", "3", "3", "3",
+            "--calibrated-machine", str(tmp_path / "machine"), "--residuals", "--plot", str(tmp_path / "yz.png"), "--circle", YZ]
+    assert _cli(argv) == 0
+    printed = capsys.readouterr().out
+    assert "C (back_torsion)" in printed and "validation rms/max" in printed
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["commands.csv", "machine", "nc.yaml", "poses.csv", "table.csv", "yz.png"]
+    assert "table: table.csv" in (tmp_path / "nc.yaml").read_text()
