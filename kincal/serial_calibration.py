@@ -532,6 +532,7 @@ def _robust(
 
 def fit(
     model: SerialModel, q: np.ndarray, positions: np.ndarray, rotations: np.ndarray | None, options: CalibrationOptions,
+    kept: Sequence[int] | None = None,
 ) -> tuple[Fit, Fit]:
     """Register, prune and solve (steps 1-4 of the module docstring).
 
@@ -541,6 +542,8 @@ def fit(
         positions: (N, 3) measured positions, instrument frame.
         rotations: (N, 3, 3) measured orientations, or None.
         options: the options (``options.parameters`` is the parameter set).
+        kept: estimate these columns instead of pruning (e.g. the set of an earlier fit, so
+            that repeated fits estimate the same parameters).
 
     Returns:
         The fit of ``options.parameters`` and the registration-only fit (the same object when the
@@ -561,8 +564,9 @@ def fit(
     registration = Fit("none", frames, frame_columns, frame_columns, zero.copy(), estimate, None, everyone)
     subset = options.parameters
     candidates = model.candidates(subset)
-    kept, pruning = frame_columns, None
-    if subset != "none":
+    fixed_set = kept is not None
+    kept, pruning = (list(kept) if fixed_set else frame_columns), None
+    if subset != "none" and not fixed_set:
         _, jacobian = model.evaluate(q, zero, frames, positions, rotations)
         weighted = jacobian[:, candidates] / sigma[:, None]
         pruning = prune(
@@ -579,7 +583,7 @@ def fit(
         if not inliers.all():
             rows = np.repeat(inliers, model.reading_size)
             sub_rotations = None if rotations is None else rotations[inliers]
-            if subset != "none":
+            if subset != "none" and not fixed_set:
                 _, jacobian = model.evaluate(q[inliers], zero, frames, positions[inliers], sub_rotations)
                 pruning = prune(
                     jacobian[:, candidates] / sigma[rows][:, None], [model.parameters[j] for j in candidates],

@@ -77,12 +77,14 @@ def nc_only(tmp_path_factory):
     return identify(load_experiment(experiment_file(tmp_path_factory.mktemp("nc_only"), true)))
 
 
-def _cli(argv: list[str]) -> int:
+@pytest.fixture
+def run_cli(monkeypatch):
+    """``kincal.cli.main`` with the ``compensate`` command registered (until cli.COMMANDS lists it)."""
     import kincal.cli as cli
 
-    if "compensate" not in cli.COMMANDS:  # until the lead registers the command
-        cli.COMMANDS = (*cli.COMMANDS, "compensate")
-    return cli.main(argv)
+    if "compensate" not in cli.COMMANDS:
+        monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, "compensate"))
+    return cli.main
 
 
 # ----------------------------------------------------------------------------------- exactness
@@ -149,14 +151,14 @@ def test_correction_function_and_table_match_the_correction(tsai):
     assert error < 0.05 * np.abs(direct[:, :3]).max()
 
 
-def test_compensating_twice_changes_nothing(paper, tmp_path):
+def test_compensating_twice_changes_nothing(paper, tmp_path, run_cli):
     """The commands of an already-compensated plan (its command file read back as a trajectory) are the same."""
     trajectory = tmp_path / "poses.csv"
     trajectory.write_text("x,y,z\n0,0,-0.9\n0.1,0.05,-1.0\n-0.19,0.19,-0.52\n0.05,-0.1,-1.2\n", encoding="utf-8")
     first, second = tmp_path / "first.csv", tmp_path / "second.csv"
-    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(first), "--extra", "back_torsion",
+    assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(first), "--extra", "back_torsion",
                  "--nc-parameters", str(tmp_path / "nc.yaml")]) == 0
-    assert _cli(["compensate", str(PAPER), "--trajectory", str(first), "--out", str(second), "--extra", "back_torsion"]) == 0
+    assert run_cli(["compensate", str(PAPER), "--trajectory", str(first), "--out", str(second), "--extra", "back_torsion"]) == 0
     rows = [line for line in first.read_text().splitlines() if not line.startswith("#")]
     again = [line for line in second.read_text().splitlines() if not line.startswith("#")]
     assert rows == again and len(rows) == 5
@@ -227,10 +229,11 @@ def test_nc_parameter_file_round_trip_and_bad_files(paper, tmp_path):
     text = path.read_text()
     for old, new, error, message in [
         ("name: left_ground_y,", "name: left_ground_w,", UnknownNameError, "unknown error source 'left_ground_w'; available: left_ground_y"),
-        ("name: left_ground_y,", "name: left_torsion,", CompensationError, "'left_torsion' is not in the NC model"),
+        ("name: left_ground_y, index: 1, unit: m", "name: left_torsion, index: 15, unit: rad", CompensationError, "'left_torsion' is not in the NC model"),
         ("machine: tsai_pkm", "machine: arm6r", ConfigError, "the file is for machine 'arm6r'"),
         ("  - {name: left_ground_y, index: 1, unit: m, value: ", "  - {name: left_ground_y, index: 1, unit: rad, value: ", ConfigError, "'left_ground_y' is in m"),
-        ("name: back_torsion,", "name: back_actuator,", CompensationError, "'back_actuator' is already in the NC model"),
+        ("name: back_torsion, index: 33, unit: rad", "name: back_actuator, index: 29, unit: m", CompensationError, "'back_actuator' is already in the NC model"),
+        ("name: left_ground_y, index: 1,", "name: left_ground_y, index: 2,", ConfigError, "'left_ground_y' has index 1 in the machine, the file says 2"),
     ]:
         assert old in text
         bad = tmp_path / "bad.yaml"
@@ -341,11 +344,11 @@ def test_nc_model_block_of_the_machine(tsai):
         ("x,y,z\n0,0,-0.9\n0.1,0.0,-0.9\n0.0,0.5,-0.9\n", r"poses.csv:4: sample 2: target \(0, 0.5, -0.9\) \(x, y, z\) is outside the workspace"),
     ],
 )
-def test_bad_trajectories_are_named_and_nothing_is_written(tmp_path, capsys, content, message):
+def test_bad_trajectories_are_named_and_nothing_is_written(tmp_path, capsys, content, message, run_cli):
     trajectory = tmp_path / "poses.csv"
     trajectory.write_text(content, encoding="utf-8")
     out, nc_file = tmp_path / "commands.csv", tmp_path / "nc.yaml"
-    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--nc-parameters", str(nc_file)]) == 2
+    assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--nc-parameters", str(nc_file)]) == 2
     error = capsys.readouterr().err
     assert error.startswith("kincal: error: ") and error.count("\n") == 1
     assert re.search(message, error), error
@@ -360,26 +363,26 @@ def test_trajectory_reader_errors_are_typed(tsai, tmp_path):
         read_trajectory(path, machine)
 
 
-def test_cli_rejects_bad_options(tmp_path, capsys):
+def test_cli_rejects_bad_options(tmp_path, capsys, run_cli):
     trajectory = tmp_path / "poses.csv"
     trajectory.write_text("x,y,z\n0,0,-0.9\n", encoding="utf-8")
     out = tmp_path / "commands.csv"
-    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--strategy", "A", "--extra", "back_torsion"]) == 2
+    assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--strategy", "A", "--extra", "back_torsion"]) == 2
     assert "--extra is for strategy C, not A" in capsys.readouterr().err
-    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--extra", "back_twist"]) == 2
+    assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--extra", "back_twist"]) == 2
     assert "unknown machine error source 'back_twist'; available: " in capsys.readouterr().err
-    assert _cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(trajectory)]) == 2
+    assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(trajectory)]) == 2
     assert "refusing to overwrite a file kincal did not write" in capsys.readouterr().err
     assert not out.exists()
 
 
-def test_cli_writes_every_output(tmp_path, capsys):
+def test_cli_writes_every_output(tmp_path, capsys, run_cli):
     trajectory = tmp_path / "poses.csv"
     trajectory.write_text("x,y,z\n0,0,-0.9\n0.1,0.05,-1.0\n", encoding="utf-8")
     argv = ["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(tmp_path / "commands.csv"), "--extra", "back_torsion",
             "--nc-parameters", str(tmp_path / "nc.yaml"), "--table", str(tmp_path / "table.csv"), "--table-shape", "3", "3", "3",
             "--calibrated-machine", str(tmp_path / "machine"), "--residuals", "--plot", str(tmp_path / "yz.png"), "--circle", YZ]
-    assert _cli(argv) == 0
+    assert run_cli(argv) == 0
     printed = capsys.readouterr().out
     assert "C (back_torsion)" in printed and "validation rms/max" in printed
     assert sorted(p.name for p in tmp_path.iterdir()) == ["commands.csv", "machine", "nc.yaml", "poses.csv", "table.csv", "yz.png"]
