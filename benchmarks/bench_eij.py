@@ -15,7 +15,8 @@ first by ``Kinematics.solve_inverse`` (timed on its own: the inverse-kinematics 
   configuration) followed by ``Kinematics.tool_pose``: two solves per error source, each batched
   over the poses. The step is ``h = 0.1 x tolerance`` of each source. The FD is slow, so it is run on
   the first ``--fd-poses`` poses and its rate (poses/s) is scaled to the full set; it is timed
-  both with the VM kinematics (the baseline of the ratios) and with the JIT kinematics.
+  with the VM kinematics (the baseline of the ratios), with the JIT kinematics, and with the VM
+  kinematics minus the singularity check that ``solve_forward`` makes (an SVD per pose).
 
 Every figure is a wall-clock time in this one process. Each measurement has a first call (which
 builds CasADi's mapped functions for the batch size, shown on its own) and then ``--repeat`` timed
@@ -86,6 +87,16 @@ def once(call: Callable[[], object]) -> float:
     return time.perf_counter() - start
 
 
+class UncheckedKinematics(Kinematics):
+    """The kinematics without the singularity check of the Newton solves (an SVD per pose and solve).
+
+    A leaner finite-difference baseline: it shows how much of the FD time that check takes.
+    """
+
+    def _check_conditioning(self, jacobian: np.ndarray, shown: np.ndarray, what: str) -> None:
+        return None
+
+
 def finite_difference_eij(kinematics: Kinematics, q: np.ndarray) -> np.ndarray:
     """Central difference of the nonlinear forward solve, (N, 6, n_e), batched over the N poses."""
     actuated = q[:, kinematics.actuated_index]
@@ -152,12 +163,17 @@ def main() -> None:
                                   args.fd_repeat, scaled_from=fd_poses)
         rows.append(row)
         fd_jit = row
+        lean = UncheckedKinematics(machine)
+        row, eij_fd_lean = measure("EIJ, central FD, VM, no singularity check", fd_poses, lambda: finite_difference_eij(lean, subset),
+                                   args.fd_repeat, scaled_from=fd_poses)
+        rows.append(row)
+        fd_lean = row
 
-    print(f"{'measurement':<40} {'poses':>7} {'first call':>11} {'median':>9} {'best':>9} {'poses/s':>10}  time for {args.poses}")
+    print(f"{'measurement':<44} {'poses':>7} {'first call':>11} {'median':>9} {'best':>9} {'poses/s':>10}  time for {args.poses}")
     for row in rows:
         scaled = row.best * args.poses / row.count
         note = f"{scaled:8.3f} s" + (f"  (scaled from {row.scaled_from} poses)" if row.scaled_from and row.scaled_from != args.poses else "")
-        print(f"{row.label:<40} {row.count:>7} {row.first:>9.3f} s {row.median:>7.3f} s {row.best:>7.3f} s {row.rate:>10.0f}  {note}")
+        print(f"{row.label:<44} {row.count:>7} {row.first:>9.3f} s {row.median:>7.3f} s {row.best:>7.3f} s {row.rate:>10.0f}  {note}")
     print()
     for label, seconds in one_time.items():
         print(f"{label:<62} {seconds:7.3f} s")
@@ -169,6 +185,7 @@ def main() -> None:
     print(f"  JIT / FD         {rate_jit / fd_vm.rate:8.1f} x")
     print(f"  JIT / VM         {rate_jit / rate_vm:8.1f} x")
     print(f"  JIT / FD-JIT     {rate_jit / fd_jit.rate:8.1f} x    (both compiled)")
+    print(f"  VM / FD-lean     {rate_vm / fd_lean.rate:8.1f} x    (FD without the singularity check of solve_forward)")
 
     print("\ntargets of the issue")
     for label, value, target in (("EIJ VM, poses/s", rate_vm, TARGETS["vm"]), ("EIJ JIT, poses/s", rate_jit, TARGETS["jit"]),
@@ -181,6 +198,7 @@ def main() -> None:
     print(f"  JIT vs VM EIJ            {np.abs(eij_jit - eij_vm).max() / scale:.1e}")
     print(f"  FD vs VM EIJ ({fd_poses} poses) {np.abs(eij_fd - eij_vm[:fd_poses]).max() / scale:.1e}")
     print(f"  FD-JIT vs FD             {np.abs(eij_fd_jit - eij_fd).max() / scale:.1e}")
+    print(f"  FD-lean vs FD            {np.abs(eij_fd_lean - eij_fd).max() / scale:.1e}")
     print(f"  IK JIT vs VM (rad, m)    {np.abs(q_jit - q).max():.1e}")
 
 

@@ -246,12 +246,14 @@ class NcModel:
         """
         k = self.kinematics
         extra = list(self.compensation.extra)
+        if not extra:
+            return ca.Function("correction", [k.q], [ca.SX.zeros(6, 1)], ["q"], ["d"])
         n_a = len(k.actuated_index)
         a, b, c, dd = k.sensitivity_function(k.q, ca.DM(self.compensation.nc_values))
         columns = [n_a + i for i in extra]
         b_x, d_x = b[:, columns], dd[:, columns]
         jacobian = d_x - c @ ca.solve(a, b_x) if k.n_h else d_x
-        displacement = jacobian @ ca.DM(self.compensation.extra_values[extra]) if extra else ca.SX.zeros(6, 1)
+        displacement = jacobian @ ca.DM(self.compensation.extra_values[extra])
         mask = ca.DM([1.0 if i in self._task_rows else 0.0 for i in range(6)])
         return ca.Function("correction", [k.q], [displacement * mask], ["q"], ["d"])
 

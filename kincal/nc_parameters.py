@@ -51,6 +51,8 @@ URDF_MARKER = "<!-- kincal calibrated machine -->"
 NC_KEYS = ("kincal_nc_parameters", "machine", "strategy", "meaning", "source", "units", "parameters", "extended")
 NC_PARAMETER_KEYS = ("name", "index", "unit", "value", "meaning")
 EXTENDED_KEYS = ("correction", "error_sources", "table")
+Output = tuple[Path, str | bytes, str | None]
+"""A file to write: ``(path, content, marker)``; ``marker`` None: no overwrite check (a PNG)."""
 CORRECTION_TEXT = (
     "d = EIJ_extra(q) * e_extra at q = IK_nc(x); the NC aims at p - d_p, exp(-[d_rot]x) R "
     "(task coordinates only)"
@@ -423,7 +425,7 @@ def calibrated_machine_texts(machine: Machine, e: np.ndarray, name: str, note: s
 
     Raises:
         CompensationError: ``e`` has non-zero error-function coefficients (a URDF cannot hold
-            them), or the machine YAML cannot be rewritten.
+            them).
     """
     from kincal.urdf_export import calibrated_urdf, unfoldable_parameters
 
@@ -435,10 +437,7 @@ def calibrated_machine_texts(machine: Machine, e: np.ndarray, name: str, note: s
         )
     urdf = calibrated_urdf(machine, e)
     head, _, rest = urdf.partition("\n")
-    if head.startswith("<?xml"):
-        urdf = f"{head}\n{URDF_MARKER}\n{rest}"
-    else:
-        urdf = f"{URDF_MARKER}\n{urdf}"
+    urdf = f"{head}\n{URDF_MARKER}\n{rest}" if head.startswith("<?xml") else f"{URDF_MARKER}\n{urdf}"
     files = {f"{name}.urdf": urdf}
     if machine.source.suffix.lower() in (".yaml", ".yml"):
         files[f"{name}.yaml"] = _calibrated_yaml(machine, name, f"{name}.urdf", note)
@@ -462,42 +461,49 @@ def _calibrated_yaml(machine: Machine, name: str, urdf: str, note: str) -> str:
     return "\n".join(header) + "\n" + text
 
 
-def write_calibrated_machine(folder: Path, machine: Machine, e: np.ndarray, name: str | None = None, note: str = "") -> Path:
-    """Write the calibrated machine into ``folder`` (created if missing); returns the file kincal loads.
+def calibrated_machine_outputs(folder: Path, machine: Machine, e: np.ndarray, name: str | None = None, note: str = "") -> list[Output]:
+    """The calibrated machine's files as :data:`Output` triples for :func:`write_all` (the YAML last).
 
     Args:
-        folder: where to write ``NAME.urdf`` and ``NAME.yaml``.
+        folder: where ``NAME.urdf`` and ``NAME.yaml`` go.
         machine: the machine.
         e: its identified error vector (SI); the machine part is used.
         name: the calibrated machine's name (default ``<machine>_calibrated``).
         note: a line for the YAML header (where the values come from).
+    """
+    name = name or f"{machine.name}_calibrated"
+    markers = {f"{name}.urdf": URDF_MARKER, f"{name}.yaml": MACHINE_MARKER}
+    return [(Path(folder) / file_name, text, markers[file_name]) for file_name, text in calibrated_machine_texts(machine, e, name, note).items()]
+
+
+def write_calibrated_machine(folder: Path, machine: Machine, e: np.ndarray, name: str | None = None, note: str = "") -> Path:
+    """Write the calibrated machine into ``folder`` (created if missing); returns the file kincal loads (the YAML).
 
     Raises:
         CompensationError: a file kincal did not write would be overwritten, or see
             :func:`calibrated_machine_texts`.
     """
-    folder = Path(folder)
-    name = name or f"{machine.name}_calibrated"
-    files = calibrated_machine_texts(machine, e, name, note)
-    markers = {f"{name}.urdf": URDF_MARKER, f"{name}.yaml": MACHINE_MARKER}
-    for file_name in files:
-        check_writable(folder / file_name, markers[file_name])
-    folder.mkdir(parents=True, exist_ok=True)
-    for file_name, text in files.items():
-        write_atomic(folder / file_name, text, markers[file_name])
-    return folder / (f"{name}.yaml" if f"{name}.yaml" in files else f"{name}.urdf")
+    outputs = calibrated_machine_outputs(folder, machine, e, name, note)
+    write_all(outputs, folders=(Path(folder),))
+    return outputs[-1][0]
 
 
-def write_all(outputs: Sequence[tuple[Path, str, str]]) -> None:
-    """Write several files, each atomically, after checking that none would overwrite a foreign file.
+def write_all(outputs: Sequence[Output], folders: Sequence[Path] = ()) -> None:
+    """Write several files, each atomically, once every target has been checked.
 
-    Args:
-        outputs: ``(path, text, marker)`` triples.
+    Nothing is written if any target would overwrite a file kincal did not write or lies in
+    a missing folder (other than ``folders``, which are created).
     """
+    created = {Path(f).resolve() for f in folders}
     for path, _, marker in outputs:
-        check_writable(Path(path), marker)
-        if not Path(path).parent.is_dir():
-            raise CompensationError("the folder does not exist", str(Path(path).parent))
-    for path, text, marker in outputs:
-        write_atomic(Path(path), text, marker)
-
+        path = Path(path)
+        if marker is not None:
+            check_writable(path, marker)
+        elif path.is_dir():
+            raise CompensationError("is a folder, expected a file name", str(path))
+        if not path.parent.is_dir() and path.parent.resolve() not in created:
+            raise CompensationError("the folder does not exist", str(path.parent))
+    for folder in folders:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+    for path, content, marker in outputs:
+        write_atomic(Path(path), content, marker)

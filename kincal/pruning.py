@@ -11,7 +11,9 @@ Two steps, as in the paper, each reported with its reason:
    is below ``correlation_tolerance`` (the sine of its angle to the span of the kept columns)
    is merged: its effect on the measurements is, to that tolerance, a combination of kept
    ones, which are named with their coefficients. The kept set therefore has full rank and the
-   condition number of its normalised columns is bounded (it is reported).
+   condition number of its normalised columns is bounded (it is reported). Of columns equally
+   independent (to 1e-6), the one listed first is kept, so the choice does not depend on
+   rounding.
 """
 
 from __future__ import annotations
@@ -129,7 +131,7 @@ def prune(
         accept(local)
     while remaining:
         sizes = np.linalg.norm(residual[:, remaining], axis=0)
-        best = int(np.argmax(sizes))
+        best = int(np.argmax(sizes >= sizes.max() * (1.0 - 1e-6)))  # ties go to the lower index: reproducible
         if sizes[best] < correlation_tolerance:
             break
         accept(remaining[best])

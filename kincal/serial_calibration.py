@@ -74,7 +74,6 @@ from kincal.least_squares import Estimate, refine_nonlinear
 from kincal.machine_description import Machine, load_machine
 from kincal.parameters import Parameter
 from kincal.pruning import PruningResult, prune
-from kincal.report_units import display_value
 from kincal.spatial import rot_x, rot_y, rot_z, rotation_error, vee_antisymmetric
 from kincal.urdf_export import ExtraJoint, calibrated_urdf
 
@@ -1180,9 +1179,9 @@ def report_html(calibration: SerialCalibration) -> str:
     for entry in table:
         kind = "angle" if entry["unit"] == "rad" else "length"
         if entry["status"] == "kept":
-            value, unit = display_value(entry["identified"], kind)
-            sigma, _ = display_value(entry["sigma"], kind)
-            kept_rows += f"<tr><td>{esc(entry['name'])}</td><td>{esc(entry['source'])}</td><td>{value:.4g}</td><td>{sigma:.3g}</td><td>{unit}</td></tr>"
+            unit = "mm" if kind == "length" else "mrad"
+            value, sigma = entry["identified"] * 1e3, entry["sigma"] * 1e3
+            kept_rows += f"<tr><td>{esc(entry['name'])}</td><td>{esc(entry['source'])}</td><td>{value:.4f}</td><td>{sigma:.4f}</td><td>{unit}</td></tr>"
         elif entry["status"] in ("unobservable", "correlated"):
             pruned_rows += f"<tr><td>{esc(entry['name'])}</td><td>{esc(entry['status'])}</td><td>{esc(entry['reason'])}</td></tr>"
     warnings = "".join(f"<li>{esc(w)}</li>" for w in calibration.warnings) or "<li>none</li>"
@@ -1260,11 +1259,14 @@ def write_outputs(calibration: SerialCalibration, out: str | Path) -> list[Path]
     report = report_html(calibration)
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
+    umask = os.umask(0)
+    os.umask(umask)
     try:
         names = [calibration.urdf_path.name, "results.json", "report.html"]
-        write_text_atomic(staging / names[0], urdf_text)
-        write_text_atomic(staging / names[1], json.dumps(document, indent=2, allow_nan=True) + "\n")
-        write_text_atomic(staging / names[2], report)
+        for name, text in zip(names, (urdf_text, json.dumps(document, indent=2) + "\n", report)):
+            write_text_atomic(staging / name, text)
+            os.chmod(staging / name, 0o666 & ~umask)  # mkstemp makes 0600 files; give the user's usual mode
+        os.chmod(staging, 0o777 & ~umask)
         old = None
         if out.exists():
             old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.old-"))

@@ -21,13 +21,13 @@ from kincal.nc_parameters import (
     COMMANDS_MARKER,
     NC_MARKER,
     TABLE_MARKER,
+    calibrated_machine_outputs,
     check_writable,
     commands_text,
     correction_table_text,
     nc_parameters_text,
     read_trajectory,
     write_all,
-    write_calibrated_machine,
 )
 from kincal.report_units import display_value
 
@@ -101,38 +101,31 @@ def run(args: argparse.Namespace) -> int:
     results = None
     if args.residuals or args.plot:
         results = compare_strategies(identification, extra=args.extra)
-    plot = None
     if args.plot:
         from kincal.residual_plots import curves_for, radial_error_figure
 
+        if args.plot.suffix.lower() != ".png":
+            raise CompensationError("the plot is a PNG: give a file name ending in .png", str(args.plot))
         circles = list(results[0].circles)
         if not circles:
             raise CompensationError("--plot needs a circle set-up (a ball bar) in the experiment")
         circle = args.circle or circles[0]
-        plot = radial_error_figure(curves_for(results, circle), f"{machine.name}: radial error of the tool point on circle {circle}")
-        if args.plot.suffix.lower() != ".png":
-            raise CompensationError("the plot is a PNG: give a file name ending in .png", str(args.plot))
-
-    write_all(outputs)
-    if plot is not None:
-        from kincal.nc_parameters import write_atomic
-
-        write_atomic(args.plot, plot)
-    machine_file = None
+        title = f"{machine.name}: radial error of the tool point on circle {circle}"
+        outputs.append((args.plot, radial_error_figure(curves_for(results, circle), title), None))
+    folders = ()
     if args.calibrated_machine:
-        machine_file = write_calibrated_machine(
-            args.calibrated_machine, machine, identification.values(), note=f"identified from {args.experiment}",
-        )
+        outputs += calibrated_machine_outputs(args.calibrated_machine, machine, identification.values(), note=f"identified from {args.experiment}")
+        folders = (args.calibrated_machine,)
+    write_all(outputs, folders)
 
     print(f"strategy  {compensation.label}: {len(commands)} poses -> {args.out}")
     for i, p in enumerate(machine.parameters):
         if compensation.nc_values[i] != 0.0 or i in compensation.extra:
             value, unit = display_value(compensation.nc_values[i] + compensation.extra_values[i], p.kind)
             role = "extended" if i in compensation.extra else "nc"
-            print(f"  {p.index:>3}  {p.name:<24} {value:>12.4f} {unit:<3}  {role}")
-    for path in (args.nc_parameters, args.table, args.plot, machine_file):
-        if path is not None:
-            print(f"wrote     {path}")
+            print(f"  {p.index:>3}  {p.name:<24} {value:>12.4g} {unit:<3}  {role}")
+    for path, _, _ in outputs[1:]:
+        print(f"wrote     {path}")
     if results is not None and args.residuals:
         print_residuals(results)
     return 0

@@ -12,6 +12,8 @@ from kincal.errors import ConfigError
 from kincal.kinematics import Kinematics
 from kincal.task_poses import poses_from_task
 
+ROUNDING = 1e-12
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("eij", help="the 6 x n extended inverse Jacobian at one tool pose")
@@ -20,6 +22,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="the tool pose in task coordinates (m; rotation-vector components in rad)")
     parser.add_argument("--tool", help="tool link, for a bare URDF")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument("--jit", action="store_true", help="compile the kinematics to C with the system compiler (cached on disk)")
     parser.set_defaults(func=run)
 
 
@@ -27,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     machine = open_machine(args)
     if len(args.pose) != len(machine.task):
         raise ConfigError(f"--pose needs {len(machine.task)} values ({' '.join(machine.task)}), got {len(args.pose)}")
-    kinematics = Kinematics(machine)
+    kinematics = Kinematics(machine, jit=args.jit)
     q = kinematics.solve_inverse(poses_from_task(machine.task, np.array([args.pose])))
     eij = kinematics.eij(q)[0]
     rows = ("dx", "dy", "dz", "drx", "dry", "drz")
@@ -40,8 +43,9 @@ def run(args: argparse.Namespace) -> int:
         }, indent=1))
         return 0
     print(f"EIJ of {machine.name} at {' '.join(f'{c}={v:g}' for c, v in zip(machine.task, args.pose))}: "
-          f"tool translation (m) and rotation (rad), base frame, per unit (m or rad) of each error source")
+          f"tool translation (m) and rotation (rad), base frame, per unit (m or rad) of each error source "
+          f"(|values| < {ROUNDING:g} shown as 0)")
     print(f"  {'#':>3}  {'error source':<24} {'unit':<4}" + "".join(f"{r:>11}" for r in rows))
     for column, parameter in enumerate(machine.parameters):
-        print(f"  {parameter.index:>3}  {parameter.name:<24} {parameter.unit:<4}" + "".join(f"{v:>11.4g}" for v in eij[:, column]))
+        print(f"  {parameter.index:>3}  {parameter.name:<24} {parameter.unit:<4}" + "".join(f"{v if abs(v) >= ROUNDING else 0.0:>11.4g}" for v in eij[:, column]))
     return 0

@@ -11,6 +11,7 @@ from kincal.commands import registry_from
 from kincal.commands.run import add_common_arguments, apply_overrides, measurement_file, report_timings
 from kincal.experiment import load_experiment
 from kincal.identification import identify
+from kincal.kinematics import Kinematics
 from kincal.results import format_table, write_results
 
 
@@ -28,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     experiment = dataclasses.replace(experiment, simulated=False, true_errors={})
     files = [measurement_file(args.measurements, entry) if args.measurements else entry.measurements for entry in experiment.setups]
     loaded = time.perf_counter()
-    result = identify(experiment, files)
+    result = identify(experiment, files, Kinematics(experiment.machine, jit=args.jit))
     print(format_table(result))
     if args.out is not None:
         before = time.perf_counter()

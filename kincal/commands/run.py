@@ -11,6 +11,7 @@ from kincal.commands import registry_from
 from kincal.errors import ConfigError
 from kincal.experiment import Experiment, load_experiment
 from kincal.identification import identify
+from kincal.kinematics import Kinematics
 from kincal.results import format_table, write_results
 
 
@@ -28,6 +29,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, help="write results.json (and simulated measurement files) into this folder")
     parser.add_argument("--eij", choices=("exact", "grid"), help="override how the EIJ is obtained")
     parser.add_argument("--timings", action="store_true", help="print how the wall time splits")
+    parser.add_argument("--jit", action="store_true", help="compile the kinematics to C with the system compiler (cached on disk)")
 
 
 def apply_overrides(experiment: Experiment, args: argparse.Namespace) -> Experiment:
@@ -61,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     experiment = apply_overrides(load_experiment(args.experiment, registry_from(args)), args)
     loaded = time.perf_counter()
-    result = identify(experiment)
+    result = identify(experiment, kinematics=Kinematics(experiment.machine, jit=args.jit))
     print(format_table(result))
     if args.out is not None:
         write_outputs(args.out, result)
