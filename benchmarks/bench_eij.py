@@ -74,7 +74,7 @@ def measure(label: str, count: int, call: Callable[[], object], repeat: int, sca
     result = call()
     first = time.perf_counter() - start
     repeats = []
-    for _ in range(repeat):
+    for _ in range(max(1, repeat)):
         start = time.perf_counter()
         result = call()
         repeats.append(time.perf_counter() - start)

@@ -128,6 +128,8 @@ class Compensation:
         if outside:
             raise CompensationError(f"the NC model cannot hold {', '.join(outside)}: not 'nc: true' in the machine")
         extra_values = np.zeros(n_e) if self.extra_values is None else np.asarray(self.extra_values, dtype=float)
+        if self.extra and self.strategy != "C":
+            raise CompensationError(f"extra error sources are for strategy C, not {self.strategy}")
         for i in self.extra:
             if self.machine.parameters[i].nc:
                 raise CompensationError(
@@ -172,9 +174,13 @@ class NcModel:
         self.compensation = compensation
         self._task_rows = np.array([TASK_INDEX[c] for c in kinematics.machine.task], dtype=int)
 
-    def nominal_configurations(self, poses: np.ndarray, check_workspace: bool = True) -> np.ndarray:
-        """``IK(x; e_nc)`` (N, n_q): the NC model's configurations at the targets, uncorrected."""
-        return self.kinematics.solve_inverse(poses, self.compensation.nc_values, check_workspace=check_workspace)
+    def nominal_configurations(self, poses: np.ndarray, guess: np.ndarray | None = None, check_workspace: bool = True) -> np.ndarray:
+        """``IK(x; e_nc)`` (N, n_q): the NC model's configurations at the targets, uncorrected.
+
+        ``guess`` (N, n_q) picks the branch of a machine with several inverse solutions (a
+        serial arm); the default start is the machine's home.
+        """
+        return self.kinematics.solve_inverse(poses, self.compensation.nc_values, guess=guess, check_workspace=check_workspace)
 
     def correction(self, poses: np.ndarray, configurations: np.ndarray | None = None) -> np.ndarray:
         """The extended inverse kinematics' correction ``d`` (N, 6) at the target poses.
@@ -207,19 +213,20 @@ class NcModel:
             target[:, :3, :3] = Rotation.from_rotvec(-correction[:, 3:]).as_matrix() @ target[:, :3, :3]
         return target
 
-    def plan(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def plan(self, poses: np.ndarray, guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The NC model's configurations (N, n_q) for the target poses, and the corrections ``d`` (N, 6).
 
         The actuated columns of the configurations are the commands; the passive ones are a
         start guess for the real machine. Without extra ES, ``d = 0`` and the configurations are
-        ``IK(x; e_nc)``; with them, ``IK(x'; e_nc)`` at the corrected targets ``x'``.
+        ``IK(x; e_nc)``; with them, ``IK(x'; e_nc)`` at the corrected targets ``x'``. ``guess``:
+        see :meth:`nominal_configurations`.
 
         Raises:
             OutsideWorkspaceError, ConvergenceError, SingularPoseError: a target outside the
                 workspace or unreachable by the NC model (the sample is named).
         """
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
-        q = self.nominal_configurations(poses)
+        q = self.nominal_configurations(poses, guess)
         if not self.compensation.extra:
             return q, np.zeros((len(poses), 6))
         d = self.correction(poses, q)
@@ -227,13 +234,13 @@ class NcModel:
         corrected = self.kinematics.solve_inverse(self.corrected_targets(poses, d), self.compensation.nc_values, guess=q, check_workspace=False)
         return corrected, d
 
-    def configurations(self, poses: np.ndarray) -> np.ndarray:
+    def configurations(self, poses: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
         """The configurations of :meth:`plan` (N, n_q)."""
-        return self.plan(poses)[0]
+        return self.plan(poses, guess)[0]
 
-    def commands(self, poses: np.ndarray) -> np.ndarray:
+    def commands(self, poses: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
         """The actuator commands (N, n_a) the NC sends for the target poses."""
-        return self.configurations(poses)[:, self.kinematics.actuated_index]
+        return self.configurations(poses, guess)[:, self.kinematics.actuated_index]
 
     def correction_function(self) -> ca.Function:
         """The correction as a CasADi function of the NC's configuration, for code generation.

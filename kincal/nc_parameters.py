@@ -1,7 +1,7 @@
 """The files compensation hands over: NC parameters, correction table, commands, calibrated machine.
 
-Every file is written whole or not at all: the text goes to a temporary file in the target's
-folder, is flushed to disk, then replaces the target (``os.replace``). A file that exists and
+Every file is written whole or not at all (:mod:`kincal.atomic`: a temporary file in the
+target's folder, flushed to disk, then ``os.replace``). A file that exists and
 that kincal did not write (its marker line is missing) is never overwritten. The formats are
 documented in ``docs/compensation.md``; in short:
 
@@ -26,9 +26,7 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import re
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from kincal.atomic import write_bytes_atomic
 from kincal.compensation import STRATEGIES, STRATEGY_MEANING, Compensation, CorrectionTable, resolve_extra
 from kincal.errors import CompensationError, ConfigError, MeasurementFileError, UnknownNameError
 from kincal.kinematics import TASK_INDEX
@@ -80,29 +79,23 @@ def check_writable(path: Path, marker: str) -> None:
 
 
 def write_atomic(path: Path, text: str | bytes, marker: str | None = None) -> None:
-    """Write ``text`` to ``path`` whole or not at all (temporary file in the same folder, then ``os.replace``).
+    """Write ``text`` to ``path`` whole or not at all (:mod:`kincal.atomic`), never into a missing folder.
 
     Args:
         path: the target; its folder must exist.
         text: the content (``str``: UTF-8; ``bytes``: as they are).
         marker: if given, an existing target must contain it in its first two lines
             (:func:`check_writable`).
+
+    Raises:
+        CompensationError: the folder does not exist, or the target is a file kincal did not write.
     """
     path = Path(path)
     if marker is not None:
         check_writable(path, marker)
     if not path.parent.is_dir():
         raise CompensationError("the folder does not exist", str(path.parent))
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(text.encode("utf-8") if isinstance(text, str) else text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    write_bytes_atomic(path, text.encode("utf-8") if isinstance(text, str) else text)
 
 
 def _number(value: float) -> str:

@@ -89,6 +89,8 @@ DEFAULT_LEVER = 0.1
 FRAME_COMPONENTS = ("x", "y", "z", "rx", "ry", "rz")
 FRAME_TOLERANCE = {"length": 1e-3, "angle": 1e-3}
 """Tolerances of the frame errors about the registration: what it leaves, 1 mm and 1 mrad."""
+ROBUST_ROUNDS = 5
+"""Robust solves, each with the scale of the previous one's residuals."""
 INSTRUMENT_LINK = "instrument"
 TARGET_LINK = "target"
 SCHEMA = "kincal-serial-calibration"
@@ -507,23 +509,28 @@ def _robust(
     k = model.reading_size
     n = len(model.parameters)
 
-    def weighted(values: np.ndarray) -> np.ndarray:
+    def weighted(values: np.ndarray) -> np.ndarray:  # (model - observed) / sigma
         x = np.zeros(n)
         x[columns] = values
-        return model.evaluate(q, x, frames, positions, rotations, with_jacobian=False)[0] / sigma
+        return -model.evaluate(q, x, frames, positions, rotations, with_jacobian=False)[0] / sigma
 
     def jacobian(values: np.ndarray) -> np.ndarray:
         x = np.zeros(n)
         x[columns] = values
         return model.evaluate(q, x, frames, positions, rotations)[1][:, columns] / sigma[:, None]
 
-    scale = max(1.4826 * float(np.median(np.abs(weighted(start[columns])))), 1e-12)  # about the least-squares solution
-    result = least_squares(
-        weighted, start[columns], jac=jacobian, method="trf", loss=options.loss, f_scale=scale,
-        x_scale=np.array([model.parameters[j].tolerance for j in columns]), max_nfev=options.max_iterations * 10,
-    )
-    residual = weighted(result.x)
-    scale = max(1.4826 * float(np.median(np.abs(residual))), 1e-12)
+    values = start[columns]
+    residual = weighted(values)
+    scale = max(1.4826 * float(np.median(np.abs(residual))), 1e-12)  # about the least-squares solution
+    for _ in range(ROBUST_ROUNDS):  # the scale shrinks as the outliers lose their grip; a few rounds settle it
+        result = least_squares(
+            weighted, values, jac=jacobian, method="trf", loss=options.loss, f_scale=scale,
+            x_scale=np.array([model.parameters[j].tolerance for j in columns]), max_nfev=options.max_iterations * 10,
+        )
+        values, residual = result.x, result.fun
+        previous, scale = scale, max(1.4826 * float(np.median(np.abs(residual))), 1e-12)
+        if abs(previous - scale) <= 1e-3 * scale:
+            break
     distance2 = np.sum((residual.reshape(-1, k) / scale) ** 2, axis=1)
     threshold = chi2.ppf(1.0 - 2.0 * norm.sf(options.outlier_k), k)
     return distance2 <= threshold, scale
@@ -1069,6 +1076,17 @@ def parameter_table(calibration: SerialCalibration) -> list[dict[str, Any]]:
     return rows
 
 
+def _finite(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None (JSON has no NaN or infinity)."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def _pose_dict(matrix: np.ndarray) -> dict[str, Any]:
     from scipy.spatial.transform import Rotation
 
@@ -1263,7 +1281,7 @@ def write_outputs(calibration: SerialCalibration, out: str | Path) -> list[Path]
     os.umask(umask)
     try:
         names = [calibration.urdf_path.name, "results.json", "report.html"]
-        for name, text in zip(names, (urdf_text, json.dumps(document, indent=2) + "\n", report)):
+        for name, text in zip(names, (urdf_text, json.dumps(_finite(document), indent=2) + "\n", report)):
             write_text_atomic(staging / name, text)
             os.chmod(staging / name, 0o666 & ~umask)  # mkstemp makes 0600 files; give the user's usual mode
         os.chmod(staging, 0o777 & ~umask)

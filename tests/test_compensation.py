@@ -135,6 +135,28 @@ def test_linear_correction_matches_exact_compensation_to_second_order(tsai):
     assert misses[0] < 1e-3 * uncorrected[0]
 
 
+def test_linear_correction_on_a_serial_arm_with_rotations(arm6r):
+    """Generic: a 6R arm commands the tool's orientation too; the corrected target turns by exp(-[d_θ]x)."""
+    from kincal.spatial import rotation_error
+
+    machine, kinematics = arm6r
+    q = np.array([[0.3, -1.2, 1.5, -1.0, 1.2, 0.4], [1.0, -0.8, 1.2, -1.6, -1.3, 0.2], [-0.5, -1.5, 2.0, -0.7, 0.9, 1.0]])
+    poses = kinematics.tool_pose(q)
+    index = tuple(range(0, len(machine.parameters), 5))
+    base = np.zeros(len(machine.parameters))
+    base[list(index)] = np.random.default_rng(3).normal(0.0, 1e-4, len(index))
+    misses = []
+    for scale in (1.0, 0.5):
+        e = scale * base
+        nc = NcModel(kinematics, Compensation(machine, "C", np.zeros(len(e)), index, e))
+        tool = kinematics.tool_pose(nc.configurations(poses, guess=q), e)
+        misses.append(max(np.abs(tool[:, :3, 3] - poses[:, :3, 3]).max(), np.abs(rotation_error(poses[:, :3, :3], tool[:, :3, :3])).max()))
+        q_nc = nc.nominal_configurations(poses, guess=q)
+        assert np.abs(np.array(nc.correction_function()(q_nc.T)).T - nc.correction(poses, q_nc)).max() < 1e-15
+    assert misses[0] / misses[1] == pytest.approx(4.0, rel=0.05)
+    assert misses[0] < 1e-3 * np.abs(kinematics.tool_pose(q, base)[:, :3, 3] - poses[:, :3, 3]).max()
+
+
 def test_correction_function_and_table_match_the_correction(tsai):
     machine, kinematics = tsai
     nc = NcModel(kinematics, _c_case(machine, 1.0))
@@ -272,7 +294,7 @@ def test_atomic_write_keeps_foreign_files_and_leaves_nothing_half_written(tmp_pa
     def failing_replace(source, destination):
         raise OSError("disk full")
 
-    monkeypatch.setattr("kincal.nc_parameters.os.replace", failing_replace)
+    monkeypatch.setattr("kincal.atomic.os.replace", failing_replace)
     with pytest.raises(OSError, match="disk full"):
         write_atomic(target, "# kincal NC parameters\nnew\n", "# kincal NC parameters")
     assert target.read_text() == "# kincal NC parameters\nold\n"
@@ -372,7 +394,14 @@ def test_cli_rejects_bad_options(tmp_path, capsys, run_cli):
     assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--extra", "back_twist"]) == 2
     assert "unknown machine error source 'back_twist'; available: " in capsys.readouterr().err
     assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(trajectory)]) == 2
-    assert "refusing to overwrite a file kincal did not write" in capsys.readouterr().err
+    assert "--out is the trajectory itself" in capsys.readouterr().err
+    foreign = tmp_path / "mine.csv"
+    foreign.write_text("a,b\n")
+    assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(foreign)]) == 2
+    assert "mine.csv: refusing to overwrite a file kincal did not write" in capsys.readouterr().err
+    assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(out), "--plot", str(tmp_path / "p.pdf")]) == 2
+    assert "the plot is a PNG" in capsys.readouterr().err
+    assert foreign.read_text() == "a,b\n"
     assert not out.exists()
 
 
@@ -387,3 +416,23 @@ def test_cli_writes_every_output(tmp_path, capsys, run_cli):
     assert "C (back_torsion)" in printed and "validation rms/max" in printed
     assert sorted(p.name for p in tmp_path.iterdir()) == ["commands.csv", "machine", "nc.yaml", "poses.csv", "table.csv", "yz.png"]
     assert "table: table.csv" in (tmp_path / "nc.yaml").read_text()
+
+
+def test_cli_from_measured_files(tmp_path, capsys, run_cli):
+    assert run_cli(["run", str(PAPER), "--out", str(tmp_path / "run")]) == 0
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text("x,y,z\n0,0,-0.9\n0.1,0.05,-1.0\n", encoding="utf-8")
+    measured = ["compensate", str(PAPER), "--measurements", str(tmp_path / "run" / "measurements"), "--trajectory", str(trajectory),
+                "--extra", "back_torsion"]
+    assert run_cli([*measured, "--out", str(tmp_path / "measured.csv")]) == 0
+    assert run_cli(["compensate", str(PAPER), "--trajectory", str(trajectory), "--extra", "back_torsion", "--out", str(tmp_path / "simulated.csv")]) == 0
+    capsys.readouterr()
+
+    def commands(name: str) -> np.ndarray:
+        rows = [line for line in (tmp_path / name).read_text().splitlines() if not line.startswith("#")][1:]
+        return np.array([[float(v) for v in row.split(",")[4:7]] for row in rows])
+
+    assert np.abs(commands("measured.csv") - commands("simulated.csv")).max() < 1e-12
+    assert run_cli([*measured, "--out", str(tmp_path / "again.csv"), "--residuals"]) == 2
+    assert "the residual after compensation needs the true machine" in capsys.readouterr().err
+    assert not (tmp_path / "again.csv").exists()

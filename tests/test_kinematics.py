@@ -63,6 +63,7 @@ def test_tsai_closure_matches_pinocchio_and_motion_is_pure_translation(tsai, fra
     machine, kinematics = tsai
     target = random_workspace_poses(machine, [fractions])
     q = kinematics.solve_inverse(target)
+    assert np.abs(kinematics.closure(q)).max() < 1e-13
     pose = kinematics.tool_pose(q)[0]
     np.testing.assert_allclose(pose[:3, 3], target[0, :3, 3], atol=1e-10)
     np.testing.assert_allclose(pose[:3, :3], np.eye(3), atol=1e-10)  # no platform rotation anywhere

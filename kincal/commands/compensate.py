@@ -10,13 +10,16 @@ Every output is computed first and written atomically; on an error nothing is wr
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 from kincal.commands import registry_from
+from kincal.commands.run import measurement_file
 from kincal.compensation import STRATEGIES, NcModel, compare_strategies, compensate, correction_table
 from kincal.errors import CompensationError, ConfigError, PoseError
 from kincal.experiment import load_experiment
 from kincal.identification import identify
+from kincal.kinematics import Kinematics
 from kincal.nc_parameters import (
     COMMANDS_MARKER,
     NC_MARKER,
@@ -39,6 +42,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "write the actuator commands for each tool pose of the trajectory.",
     )
     parser.add_argument("experiment", type=Path, help="the experiment file (YAML)")
+    parser.add_argument("--measurements", type=Path, metavar="DIR",
+                        help="identify from measured files, one <instrument>_<setup>.csv per set-up (the simulation block is ignored)")
     parser.add_argument("--trajectory", type=Path, required=True, metavar="POSES.csv",
                         help="tool poses, one per row; columns: the machine's task coordinates (x,y,z in m; rx,ry,rz in rad)")
     parser.add_argument("--out", type=Path, required=True, metavar="COMMANDS.csv",
@@ -60,24 +65,31 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--plot", type=Path, metavar="PLOT.png",
                         help="simulated experiments: plot the radial error of every strategy on a circle (see --circle)")
     parser.add_argument("--circle", metavar="INSTRUMENT/SETUP", help="the circle of --plot (default: the first ball-bar set-up)")
+    parser.add_argument("--jit", action="store_true", help="compile the kinematics to C with the system compiler (cached on disk)")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     experiment = load_experiment(args.experiment, registry_from(args))
+    files = None
+    if args.measurements is not None:
+        experiment = dataclasses.replace(experiment, simulated=False, true_errors={})
+        files = [measurement_file(args.measurements, entry) for entry in experiment.setups]
     machine = experiment.machine
     if args.extra and args.strategy != "C":
         raise CompensationError(f"--extra is for strategy C, not {args.strategy}")
     if args.table and args.strategy != "C":
         raise CompensationError(f"--table is strategy C's correction; strategy {args.strategy} has none")
+    if args.plot and args.plot.suffix.lower() != ".png":
+        raise CompensationError("the plot is a PNG: give a file name ending in .png", str(args.plot))
+    if args.out.resolve() == args.trajectory.resolve():
+        raise CompensationError("--out is the trajectory itself; write the commands to another file", str(args.out))
     trajectory = read_trajectory(args.trajectory, machine)
     for path, marker in ((args.out, COMMANDS_MARKER), (args.nc_parameters, NC_MARKER), (args.table, TABLE_MARKER)):
         if path is not None:
             check_writable(path, marker)
-    if args.out.resolve() == args.trajectory.resolve():
-        raise CompensationError("--out is the trajectory itself; write the commands to another file", str(args.out))
 
-    identification = identify(experiment)
+    identification = identify(experiment, files, Kinematics(machine, jit=args.jit))
     compensation = compensate(identification, args.strategy, args.extra)
     nc = NcModel(identification.kinematics, compensation)
     poses = trajectory.poses(machine)
@@ -104,8 +116,6 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from kincal.residual_plots import curves_for, radial_error_figure
 
-        if args.plot.suffix.lower() != ".png":
-            raise CompensationError("the plot is a PNG: give a file name ending in .png", str(args.plot))
         circles = list(results[0].circles)
         if not circles:
             raise CompensationError("--plot needs a circle set-up (a ball bar) in the experiment")
