@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         if not circles:
             raise CompensationError("--plot needs a circle set-up (a ball bar) in the experiment")
         circle = args.circle or circles[0]
-        title = f"{machine.name}: radial error of the tool point on circle {circle}"
+        title = f"{machine.name}: radial error of the tool point on circle {circle}{_circle_text(experiment, circle)}"
         outputs.append((args.plot, radial_error_figure(curves_for(results, circle), title), None))
     folders = ()
     if args.calibrated_machine:
@@ -149,3 +149,17 @@ def print_residuals(results: list) -> None:
     for result in results:
         cells = "".join(f"{r.peak_to_valley * 1e6:>13.3f} /{r.rms * 1e6:>7.3f}" for r in result.circles.values())
         print(f"  {result.compensation.label[:28]:<28}{cells}{result.validation_rms * 1e6:>13.3f} /{result.validation_max * 1e6:>7.3f}")
+
+
+def _circle_text(experiment, label: str) -> str:
+    """`` (150 mm, YZ plane)`` for a circle set-up ``instrument/setup``, or empty."""
+    import numpy as np
+
+    for entry in experiment.setups:
+        if f"{entry.instrument_label}/{entry.setup.label}" == label and hasattr(entry.setup, "radius"):
+            normal = np.cross(entry.setup.u, entry.setup.v)
+            planes = {2: "XY", 0: "YZ", 1: "ZX"}
+            axis = int(np.argmax(np.abs(normal)))
+            plane = f"{planes[axis]} plane" if abs(abs(normal[axis]) - 1.0) < 1e-9 else f"normal {np.round(normal, 3).tolist()}"
+            return f" ({entry.setup.radius * 1e3:g} mm, {plane})"
+    return ""
