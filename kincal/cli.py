@@ -16,7 +16,7 @@ from pathlib import Path
 
 from kincal.errors import KincalError
 
-COMMANDS = ("machines", "show", "eij", "plugins", "run", "identify")
+COMMANDS = ("machines", "show", "eij", "plugins", "run", "identify", "compensate")
 
 
 def build_parser() -> argparse.ArgumentParser:

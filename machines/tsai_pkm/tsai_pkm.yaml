@@ -313,3 +313,8 @@ error_sources:
     tolerance: 15 um
     nc: true
     meaning: location of the back U-joint on the platform (b_back), along z of F_back = platform X (the strut direction at home)
+
+# The NC's extended inverse kinematics (strategy C of docs/compensation.md) compensates the
+# torsion of the horizontal strut, as the paper's section 4 does.
+nc_model:
+  extended: [back_torsion]
