@@ -345,8 +345,8 @@ def test_extra_error_sources_are_checked(paper):
 
 def test_nc_model_block_of_the_machine(tsai):
     machine, _ = tsai
-    assert machine_extended(machine) is None
-    assert machine_extended(dataclasses.replace(machine, nc_model={"extended": ["back_torsion"]})) == ("back_torsion",)
+    assert machine_extended(machine) == ("back_torsion",)  # the bundled machine follows the paper
+    assert machine_extended(dataclasses.replace(machine, nc_model={})) is None
     with pytest.raises(ConfigError, match="unknown key 'extend'; accepted: extended"):
         machine_extended(dataclasses.replace(machine, nc_model={"extend": ["back_torsion"]}))
     with pytest.raises(UnknownNameError, match="unknown machine error source 'torsion'"):
