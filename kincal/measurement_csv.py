@@ -26,14 +26,13 @@ The format, shared by every instrument::
 
 from __future__ import annotations
 
-import csv
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from kincal.atomic import write_text_atomic
+from kincal.csv_table import read_csv_table
 from kincal.errors import MeasurementFileError
 
 MARKER = "# kincal simulated measurement"
@@ -105,46 +104,25 @@ def read_measurement_csv(
             value beyond the measuring range, samples out of order, or a row count other than
             ``samples``.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise MeasurementFileError(f"cannot read the measurement file: {error.strerror or error}", str(path)) from error
-    except UnicodeDecodeError as error:
-        raise MeasurementFileError("the measurement file is not UTF-8 text", str(path)) from error
-    header: list[str] | None = None
-    index: dict[str, int] = {}
-    rows: list[list[float]] = []
-    last_line = 0
-    for number, line in enumerate(text.splitlines(), start=1):
-        where = f"{path}:{number}"
-        stripped = line.strip()
-        if not stripped:
-            continue
-        if stripped.startswith("#"):
-            _check_comment(stripped, instrument, columns, units, where)
-            continue
-        fields = [field.strip() for field in next(csv.reader([line]))]
-        last_line = number
-        if header is None:
-            header = fields
-            index = _check_header(header, columns, where)
-            continue
-        if len(fields) != len(header):
-            raise MeasurementFileError(f"row has {len(fields)} fields, the header has {len(header)} ({','.join(header)})", where)
-        sample = fields[index["sample"]]
-        if sample != str(len(rows)):
-            raise MeasurementFileError(f"column 'sample': expected sample {len(rows)}, got {sample!r}", where)
-        rows.append([
-            _value(fields[index[column]], column, unit, measuring_range, where) for column, unit in zip(columns, units)
-        ])
-    if header is None:
-        raise MeasurementFileError(f"no header row; expected: {','.join(('sample', *columns))}", f"{path}:1")
-    if len(rows) != samples:
-        raise MeasurementFileError(
-            f"column 'sample': the file has {len(rows)} samples, the set-up has {samples}", f"{path}:{last_line}"
-        )
-    return np.array(rows, dtype=float).reshape(samples, len(columns))
+    table = read_csv_table(path, "measurement file", ",".join(("sample", *columns)))
+    for line, comment in table.comments:
+        _check_comment(comment, instrument, columns, units, f"{table.path}:{line}")
+    table.check_columns(("sample", *columns))
+    table.check_sample_column()
+    if len(table.rows) != samples:
+        last = table.where(len(table.rows) - 1) if table.rows else table.where()
+        raise MeasurementFileError(f"column 'sample': the file has {len(table.rows)} samples, the set-up has {samples}", last)
+    values = np.empty((samples, len(columns)))
+    for row in range(samples):
+        for k, (column, unit) in enumerate(zip(columns, units)):
+            value = table.number(row, column)
+            if measuring_range is not None and abs(value) > measuring_range:
+                raise MeasurementFileError(
+                    f"column '{column}': {value:g} {unit} is beyond the instrument's measuring range ±{measuring_range:g} {unit}",
+                    table.where(row),
+                )
+            values[row, k] = value
+    return values
 
 
 def _written_by_kincal(path: Path) -> bool:
@@ -153,7 +131,7 @@ def _written_by_kincal(path: Path) -> bool:
 
 
 def _check_comment(line: str, instrument: str, columns: Sequence[str], units: Sequence[str], where: str) -> None:
-    key, _, value = line.lstrip("#").partition(":")
+    key, _, value = line.partition(":")
     key, value = key.strip(), value.strip()
     if key == "instrument" and value != instrument:
         raise MeasurementFileError(f"the file is for instrument '{value}', the set-up is measured with '{instrument}'", where)
@@ -163,30 +141,3 @@ def _check_comment(line: str, instrument: str, columns: Sequence[str], units: Se
             if declared.get(column, unit).strip() != unit:
                 given = declared[column].strip()
                 raise MeasurementFileError(f"column '{column}': unit '{given}' given, values must be SI ({unit})", where)
-
-
-def _check_header(header: list[str], columns: Sequence[str], where: str) -> dict[str, int]:
-    expected = ("sample", *columns)
-    for name in header:
-        if name not in expected:
-            raise MeasurementFileError(f"unexpected column '{name}'; expected: {','.join(expected)}", where)
-    for name in expected:
-        if name not in header:
-            raise MeasurementFileError(f"missing column '{name}'; expected: {','.join(expected)}", where)
-    if len(set(header)) != len(header):
-        raise MeasurementFileError(f"a column appears twice in the header {','.join(header)}", where)
-    return {name: header.index(name) for name in expected}
-
-
-def _value(field: str, column: str, unit: str, measuring_range: float | None, where: str) -> float:
-    try:
-        value = float(field)
-    except ValueError:
-        raise MeasurementFileError(f"column '{column}': {field!r} is not a number", where) from None
-    if not math.isfinite(value):
-        raise MeasurementFileError(f"column '{column}': {field!r} is not a finite number", where)
-    if measuring_range is not None and abs(value) > measuring_range:
-        raise MeasurementFileError(
-            f"column '{column}': {value:g} {unit} is beyond the instrument's measuring range ±{measuring_range:g} {unit}", where
-        )
-    return value

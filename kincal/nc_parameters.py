@@ -24,7 +24,6 @@ documented in ``docs/compensation.md``; in short:
 
 from __future__ import annotations
 
-import csv
 import math
 import re
 from collections.abc import Sequence
@@ -37,6 +36,7 @@ import yaml
 
 from kincal.atomic import write_bytes_atomic
 from kincal.compensation import STRATEGIES, STRATEGY_MEANING, Compensation, CorrectionTable, resolve_extra
+from kincal.csv_table import read_csv_table
 from kincal.errors import CompensationError, ConfigError, MeasurementFileError, UnknownNameError
 from kincal.kinematics import TASK_INDEX
 from kincal.machine_description import Machine, load_yaml
@@ -316,56 +316,14 @@ def read_trajectory(path: Path, machine: Machine) -> Trajectory:
             unknown or repeated column, a row with the wrong number of fields, a non-numeric or
             non-finite value, samples out of order, or no rows.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise MeasurementFileError(f"cannot read the trajectory: {error.strerror or error}", str(path)) from error
-    except UnicodeDecodeError as error:
-        raise MeasurementFileError("the trajectory is not UTF-8 text", str(path)) from error
     task = list(machine.task)
-    accepted = ["sample", *task, *command_columns(machine)]
-    header: list[str] | None = None
-    rows: list[list[float]] = []
-    lines: list[int] = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        where = f"{path}:{number}"
-        stripped = line.strip()
-        if not stripped or stripped.startswith("#"):
-            continue
-        fields = [f.strip() for f in next(csv.reader([line]))]
-        if header is None:
-            header = fields
-            for name in header:
-                if name not in accepted:
-                    raise MeasurementFileError(f"unexpected column '{name}'; expected: {','.join(task)} (and optionally sample)", where)
-            for name in task:
-                if name not in header:
-                    raise MeasurementFileError(f"missing column '{name}'; expected: {','.join(task)} (m; rad for rotations)", where)
-            if len(set(header)) != len(header):
-                raise MeasurementFileError(f"a column appears twice in the header {','.join(header)}", where)
-            continue
-        if len(fields) != len(header):
-            raise MeasurementFileError(f"sample {len(rows)}: row has {len(fields)} fields, the header has {len(header)} ({','.join(header)})", where)
-        if "sample" in header and fields[header.index("sample")] != str(len(rows)):
-            raise MeasurementFileError(f"column 'sample': expected sample {len(rows)}, got {fields[header.index('sample')]!r}", where)
-        values = []
-        for name in task:
-            field = fields[header.index(name)]
-            try:
-                value = float(field)
-            except ValueError:
-                raise MeasurementFileError(f"sample {len(rows)}: column '{name}': {field!r} is not a number", where) from None
-            if not math.isfinite(value):
-                raise MeasurementFileError(f"sample {len(rows)}: column '{name}': {field!r} is not a finite number", where)
-            values.append(value)
-        rows.append(values)
-        lines.append(number)
-    if header is None:
-        raise MeasurementFileError(f"no header row; expected: {','.join(task)}", f"{path}:1")
-    if not rows:
-        raise MeasurementFileError("the trajectory has no rows", str(path))
-    return Trajectory(path, np.array(rows, dtype=float), tuple(lines))
+    table = read_csv_table(path, "trajectory", ",".join(task))
+    table.check_columns(task, ["sample", *command_columns(machine)], f"{','.join(task)} (and optionally sample)")
+    table.check_sample_column()
+    if not table.rows:
+        raise MeasurementFileError("the trajectory has no rows", str(table.path))
+    values = np.array([[table.number(row, name) for name in task] for row in range(len(table.rows))])
+    return Trajectory(table.path, values, table.lines)
 
 
 def commands_text(trajectory: Trajectory, compensation: Compensation, commands: np.ndarray, corrections: np.ndarray, nc_file: str = "") -> str:

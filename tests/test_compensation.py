@@ -360,8 +360,8 @@ def test_nc_model_block_of_the_machine(tsai):
     [
         ("x,y\n0,0\n", r"poses.csv:1: missing column 'z'; expected: x,y,z"),
         ("x,y,z,w\n0,0,-0.9,1\n", r"poses.csv:1: unexpected column 'w'"),
-        ("# header\nx,y,z\n0,0,-0.9\n0,nan,-0.9\n", r"poses.csv:4: sample 1: column 'y': 'nan' is not a finite number"),
-        ("x,y,z\n0,0,-0.9\n0,0.1\n", r"poses.csv:3: sample 1: row has 2 fields"),
+        ("# header\nx,y,z\n0,0,-0.9\n0,nan,-0.9\n", r"poses.csv:4: column 'y': 'nan' is not a finite number"),
+        ("x,y,z\n0,0,-0.9\n0,0.1\n", r"poses.csv:3: row has 2 fields"),
         ("x,y,z\n", r"poses.csv: the trajectory has no rows"),
         ("x,y,z\n0,0,-0.9\n0.1,0.0,-0.9\n0.0,0.5,-0.9\n", r"poses.csv:4: sample 2: target \(0, 0.5, -0.9\) \(x, y, z\) is outside the workspace"),
     ],
@@ -381,7 +381,7 @@ def test_trajectory_reader_errors_are_typed(tsai, tmp_path):
     machine, _ = tsai
     path = tmp_path / "poses.csv"
     path.write_text("x,y,z\n0,inf,-0.9\n", encoding="utf-8")
-    with pytest.raises(MeasurementFileError, match="poses.csv:2: sample 0: column 'y': 'inf' is not a finite number"):
+    with pytest.raises(MeasurementFileError, match="poses.csv:2: column 'y': 'inf' is not a finite number"):
         read_trajectory(path, machine)
 
 
