@@ -31,6 +31,7 @@ import sys
 import tempfile
 import textwrap
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -212,9 +213,7 @@ def write_figaroh_csv(path: Path, names, q: np.ndarray, positions: np.ndarray) -
 
 def simulated_case(args: argparse.Namespace, folder: Path) -> list[list[str]]:
     machine = load_serial(ARM, "tool0")
-    start = time.perf_counter()
     model = SerialModel(machine, False)
-    build = time.perf_counter() - start
     rng = np.random.default_rng(1)
     errors = np.zeros(len(machine.parameters))
     for term in machine.error_terms:
@@ -233,13 +232,15 @@ def simulated_case(args: argparse.Namespace, folder: Path) -> list[list[str]]:
 
     train, held = prepared(q_train, p_train, "train.csv"), prepared(q_held, p_held, "held.csv")
     options = CalibrationOptions(noise=NOISE)
-    calibrate(model, train, options)  # warm (CasADi batch functions built once per size)
+    start = time.perf_counter()
+    calibrate(model, train, options)  # cold: builds the CasADi functions (once per machine and batch size)
+    cold = time.perf_counter() - start
     start = time.perf_counter()
     calibration = calibrate(model, train, options, validation=held)
     kincal_time = time.perf_counter() - start
     predicted, _ = calibration.predict(q_held)
     floor = NOISE * np.sqrt(3.0)
-    rows = [["kincal", f"{kincal_time:.3f} (+{build:.2f} graph)", "1.0", str(len(calibration.fit.kept)),
+    rows = [["kincal", f"{kincal_time:.3f} (first call {cold:.2f})", "1.0", str(len(calibration.fit.kept)),
              f"{rms(predicted, p_held) * 1e6:.1f}", f"{rms(predicted, p_held) / floor:.3f}", f"{rms(predicted, truth) * 1e6:.1f}"]]
     baseline = kincal_time
     before = calibration.validation.before["rms"]
@@ -293,6 +294,13 @@ def tiago_case(args: argparse.Namespace, folder: Path) -> None:
         cv = cross_validation(model, data, options, folds, 0, subsets=(subset,)).results[subset]
         kincal[subset] = {"train": calibration.training.after["rms"], "cv": cv["rms"], "parameters": len(calibration.fit.kept),
                           "fit_time": fit_time, "cv_time": time.perf_counter() - start}
+    start = time.perf_counter()
+    selected = calibrate(model, data, replace(options, select="cv"))
+    fit_time = time.perf_counter() - start
+    start = time.perf_counter()
+    cv = cross_validation(model, data, replace(options, select="cv"), folds, 0, subsets=("full",)).results["full"]
+    kincal["select"] = {"train": selected.training.after["rms"], "cv": cv["rms"], "parameters": len(selected.fit.kept),
+                        "fit_time": fit_time, "cv_time": time.perf_counter() - start, "tolerances": sorted(set(cv["tolerances"]))}
     csv = folder / "tiago_train_figaroh.csv"
     write_figaroh_csv(csv, data.measurements.joint_names, data.measurements.joints, data.positions)
     config = folder / "tiago_figaroh.yaml"
@@ -314,6 +322,10 @@ def tiago_case(args: argparse.Namespace, folder: Path) -> None:
             row += [figaroh, "", "", ""]
         row += list(published[subset])
         rows.append(row)
+    k = kincal["select"]
+    rows.append([f"full geometry, --select cv (tolerance chosen inside each fold: {', '.join(f'{t:g}' for t in k['tolerances'])})",
+                 str(k["parameters"]), f"{k['train'] * 1e3:.3f}", f"{k['cv'] * 1e3:.3f}", f"{k['fit_time']:.2f} / {k['cv_time']:.1f}",
+                 "", "", "", "", "", ""])
     name = "leave-one-out" if folds == count else f"{folds}-fold"
     print(f"\n## TIAGo real data (37 postures): training RMS and {name} cross-validated RMS (mm), same folds for both tools\n")
     print_table(["model", "kincal params", "kincal train", f"kincal {name}", "kincal time fit / CV (s)",

@@ -10,8 +10,9 @@ from pathlib import Path
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically: a reader sees the old file or the new one, never half.
 
-    The data goes to a temporary file in the same folder, is flushed to disk, and replaces
-    ``path`` with ``os.replace``; on any failure the temporary file is removed.
+    The data goes to a temporary file in the same folder, is flushed to disk, gets the usual
+    permissions (``0o666`` less the umask, as ``open`` would give), and replaces ``path`` with
+    ``os.replace``; on any failure the temporary file is removed.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -21,10 +22,17 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
             stream.write(data)
             stream.flush()
             os.fsync(stream.fileno())
+        os.chmod(temporary, 0o666 & ~_umask())
         os.replace(temporary, path)
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:

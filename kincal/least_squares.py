@@ -10,7 +10,9 @@ deviations scale with the noise actually present, not only with the datasheet. `
 is formed from the SVD of the column-scaled ``J`` for accuracy.
 
 The nonlinear refinement minimises the same weighted residual on the full model (Newton-solved
-kinematics, exact instrument equations) by Levenberg-Marquardt (scipy), with the exact ``M``
+kinematics, exact instrument equations) by a damped Gauss-Newton method (scipy's trust-region
+``least_squares(method="trf")``, of the Levenberg-Marquardt family, which also takes robust
+losses), with the exact ``M``
 at the current estimate as Jacobian, starting from the linear solution.
 """
 
@@ -92,7 +94,7 @@ def refine_nonlinear(
     residual_and_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], start: np.ndarray, scale: np.ndarray,
     sigma: np.ndarray, max_iterations: int = 50,
 ) -> Estimate:
-    """Levenberg-Marquardt on the full model.
+    """Damped Gauss-Newton (trust region) on the full model.
 
     Args:
         residual_and_jacobian: ``x -> (y - model(x), d model / dx)`` (unweighted, SI).
@@ -116,8 +118,8 @@ def refine_nonlinear(
         return cache[key]
 
     result = least_squares(
-        lambda x: -evaluate(x)[0] / sigma, start, jac=lambda x: evaluate(x)[1] / sigma[:, None], method="lm",
-        x_scale=scale, xtol=1e-10, ftol=1e-15, gtol=1e-15, max_nfev=max_iterations,
+        lambda x: -evaluate(x)[0] / sigma, start, jac=lambda x: evaluate(x)[1] / sigma[:, None], method="trf",
+        x_scale=scale, xtol=1e-10, ftol=1e-14, gtol=1e-14, max_nfev=max_iterations,
     )
     if result.status <= 0:
         raise SolverError(f"nonlinear least squares did not converge: {result.message}")

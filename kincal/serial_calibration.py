@@ -54,7 +54,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -81,6 +81,10 @@ SUBSETS = ("full", "offsets", "none")
 """Robot parameters a calibration may estimate: all (pruned), the joint offsets only, none."""
 SUBSET_LABELS = {"none": "registration only", "offsets": "joint offsets", "full": "full geometry"}
 LOSSES = ("linear", "huber", "soft_l1", "cauchy")
+SELECTIONS = ("none", "cv")
+SELECT_GRID = (1e-3, 1e-2, 3e-2, 0.05, 0.1, 0.15)
+"""Correlation tolerances ``--select cv`` chooses from (the default 1e-3 keeps the full identifiable set)."""
+SELECT_FOLDS = 5
 DEFAULT_NOISE = 0.2e-3
 """1-sigma noise per coordinate of a position reading, m: a motion-capture marker (the TIAGo
 data set's README). A laser tracker is about ten times better: pass ``noise=20e-6`` or less."""
@@ -115,7 +119,10 @@ class CalibrationOptions:
             docstring).
         observability_ratio: pruning's step 1 threshold (on the tolerance-scaled ``M``).
         correlation_tolerance: pruning's step 2 threshold.
-        max_iterations: the most Jacobian evaluations of each Levenberg-Marquardt solve.
+        max_iterations: the most model evaluations of each Levenberg-Marquardt solve.
+        select: ``none``, or ``cv``: choose ``correlation_tolerance`` among
+            :data:`SELECT_GRID` by 5-fold cross-validation on the training data (fewer,
+            better-determined parameters when the postures are few for the model).
     """
 
     parameters: str = "full"
@@ -126,6 +133,7 @@ class CalibrationOptions:
     observability_ratio: float = 0.01
     correlation_tolerance: float = 1e-3
     max_iterations: int = 100
+    select: str = "none"
 
     def __post_init__(self) -> None:
         if self.parameters not in SUBSETS:
@@ -136,6 +144,8 @@ class CalibrationOptions:
             raise ConfigError(f"the noise must be a positive length, got {self.noise!r} m")
         if self.angle_noise is not None and not (self.angle_noise > 0.0 and math.isfinite(self.angle_noise)):
             raise ConfigError(f"the angular noise must be a positive angle, got {self.angle_noise!r} rad")
+        if self.select not in SELECTIONS:
+            raise ConfigError(f"unknown selection '{self.select}'; accepted: {', '.join(SELECTIONS)}")
         if not self.outlier_k > 0.0:
             raise ConfigError(f"the outlier threshold k must be positive, got {self.outlier_k!r}")
 
@@ -146,10 +156,7 @@ class CalibrationOptions:
 
     def with_parameters(self, parameters: str) -> CalibrationOptions:
         """The same options with another parameter set."""
-        return CalibrationOptions(
-            parameters, self.noise, self.angle_noise, self.loss, self.outlier_k, self.observability_ratio,
-            self.correlation_tolerance, self.max_iterations,
-        )
+        return replace(self, parameters=parameters)
 
 
 # ----------------------------------------------------------------------------------- frames
@@ -456,6 +463,9 @@ class Fit:
         pruning: the pruning of the candidates, or None for registration only.
         inliers: (N,) the postures used (all, unless a robust loss rejected some).
         scale: with a robust loss, the robust scale ``σ̂`` of the weighted residuals, else None.
+        correlation_tolerance: the pruning tolerance used.
+        selection: with ``select = cv``: the cross-validated weighted residual RMS of each
+            tolerance tried (infinite where a fold could not be fitted).
     """
 
     subset: str
@@ -467,6 +477,8 @@ class Fit:
     pruning: PruningResult | None
     inliers: np.ndarray
     scale: float | None = None
+    correlation_tolerance: float = 1e-3
+    selection: dict[float, float] | None = None
 
     def actual_frames(self, full_pose: bool, n_frame: int) -> Frames:
         """The identified frames (nominal with the fitted errors folded in)."""
@@ -559,6 +571,10 @@ def fit(
         IdentifiabilityError: too few readings for the parameter set, or pruning failed.
         SolverError: a least-squares solve did not converge.
     """
+    selection = None
+    if options.select == "cv" and options.parameters != "none" and kept is None:
+        tolerance, selection = select_tolerance(model, q, positions, rotations, options)
+        options = replace(options, correlation_tolerance=tolerance, select="none")
     sigma = model.sigma(len(q), options)
     nominal = model.tool_poses(q)
     frames = register(nominal, positions, rotations)
@@ -607,8 +623,45 @@ def fit(
     values, estimate = _lm(
         model, q[use], positions[use], None if rotations is None else rotations[use], frames, kept, sigma[np.repeat(use, model.reading_size)], options,
     )
-    result = Fit(subset, frames, candidates, kept, values, estimate, pruning, inliers, scale)
+    result = Fit(subset, frames, candidates, kept, values, estimate, pruning, inliers, scale, options.correlation_tolerance, selection)
     return result, (result if subset == "none" else registration)
+
+
+def select_tolerance(
+    model: SerialModel, q: np.ndarray, positions: np.ndarray, rotations: np.ndarray | None, options: CalibrationOptions,
+    grid: Sequence[float] = SELECT_GRID, folds: int = SELECT_FOLDS, seed: int = 1,
+) -> tuple[float, dict[float, float]]:
+    """The pruning tolerance of ``grid`` with the smallest cross-validated residual.
+
+    Each tolerance is scored by ``folds``-fold cross-validation on the given postures: the RMS
+    of the held-out residuals weighted by the noise (position and orientation alike). A tolerance
+    for which a fold cannot be fitted (too few postures) scores infinity.
+
+    Raises:
+        IdentifiabilityError: no tolerance could be fitted on every fold.
+    """
+    base = replace(options, select="none")
+    parts = fold_indices(len(q), min(folds, len(q)), seed)
+    scores: dict[float, float] = {}
+    for tolerance in grid:
+        trial = replace(base, correlation_tolerance=tolerance)
+        total, count = 0.0, 0
+        try:
+            for held in parts:
+                rest = np.setdiff1d(np.arange(len(q)), held)
+                result, _ = fit(model, q[rest], positions[rest], None if rotations is None else rotations[rest], trial)
+                residual, _ = model.evaluate(
+                    q[held], result.values, result.frames, positions[held], None if rotations is None else rotations[held], with_jacobian=False,
+                )
+                total += float(np.sum((residual / model.sigma(len(held), options)) ** 2))
+                count += residual.size
+            scores[tolerance] = math.sqrt(total / count)
+        except KincalError:
+            scores[tolerance] = math.inf
+    best = min(scores, key=scores.get)
+    if not math.isfinite(scores[best]):
+        raise IdentifiabilityError(f"--select cv: no pruning tolerance of {list(grid)} could be fitted on every one of {len(parts)} folds; add postures")
+    return best, scores
 
 
 # ----------------------------------------------------------------------------------- data
@@ -776,7 +829,9 @@ class CrossValidation:
         seed: the seed of the shuffle that assigns postures to folds.
         results: per parameter set: ``train_rms`` (mean over folds of the training RMS),
             ``rms`` (held-out RMS pooled over every posture), ``max``, ``kept`` (parameter
-            counts per fold), the per-posture held-out ``distances``.
+            counts per fold), ``tolerances`` (the pruning tolerance of each fold: chosen inside
+            the fold with ``select = cv``, so the estimate stays honest), the per-posture
+            held-out ``distances``.
     """
 
     folds: int
@@ -960,9 +1015,10 @@ def calibrate(
         "theoretical": model.theoretical_count if options.parameters == "full" else None,
         "formula": ("4R + 2P + 6" if full_pose else "4R + 2P + 3") if options.parameters == "full" else None,
         "revolute": model.joint_counts[0], "prismatic": model.joint_counts[1],
-        "generic": generic, "kept": len(result.kept),
+        "generic": generic, "kept": len(result.kept), "correlation_tolerance": result.correlation_tolerance,
+        "selection": None if result.selection is None else {repr(k): v for k, v in result.selection.items()},
     }
-    if len(result.kept) < generic:
+    if len(result.kept) < generic and result.selection is None:
         warnings.append(
             f"these postures identify {len(result.kept)} of the {generic} parameters well-spread postures would; "
             "the pruning report says which fell below the threshold and why (add postures that move them)"
@@ -1022,7 +1078,7 @@ def cross_validation(
     for subset in subsets:
         sub_options = options.with_parameters(subset)
         distances = np.zeros(data.measurements.count)
-        train, kept = [], []
+        train, kept, tolerances = [], [], []
         for number, held in enumerate(parts):
             rest = np.setdiff1d(np.arange(data.measurements.count), held)
             sub_r = None if rotations is None else rotations[rest]
@@ -1035,9 +1091,10 @@ def cross_validation(
             fitted, _ = model.predict(data.q[rest], result.values, result.frames)
             train.append(residual_stats(data.positions[rest], fitted)["rms"])
             kept.append(len(result.kept))
+            tolerances.append(result.correlation_tolerance)
         results[subset] = {
             "label": SUBSET_LABELS[subset], "rms": float(np.sqrt(np.mean(distances**2))), "max": float(distances.max()),
-            "train_rms": float(np.mean(train)), "kept": kept, "distances": distances,
+            "train_rms": float(np.mean(train)), "kept": kept, "tolerances": tolerances, "distances": distances,
         }
     return CrossValidation(folds, seed, results)
 
@@ -1114,7 +1171,7 @@ def results_document(calibration: SerialCalibration) -> dict[str, Any]:
         "options": {
             "parameters": options.parameters, "noise": options.noise, "angle_noise": options.rotation_noise if model.full_pose else None,
             "loss": options.loss, "outlier_k": options.outlier_k, "observability_ratio": options.observability_ratio,
-            "correlation_tolerance": options.correlation_tolerance,
+            "correlation_tolerance": options.correlation_tolerance, "select": options.select,
         },
         "postures": data.measurements.count, "rejected_lines": calibration.rejected_lines,
         "identifiable": calibration.identifiable,
@@ -1177,6 +1234,11 @@ def report_html(calibration: SerialCalibration) -> str:
         f"<tr><td>{esc(label)}</td><td>{b['count']}</td><td>{mm(b['rms'])}</td><td>{mm(a['rms'])}</td><td>{mm(b['max'])}</td><td>{mm(a['max'])}</td></tr>"
         for label, b, a in rows
     )
+    for label, evaluation in (("training", calibration.training), ("held-out", calibration.validation)):
+        if evaluation is not None and evaluation.angle_after is not None:
+            b, a = evaluation.angle_before, evaluation.angle_after
+            residual_rows += (f"<tr><td>{label}: orientation (mrad)</td><td>{a['count']}</td><td>{mm(b['rms'])}</td><td>{mm(a['rms'])}</td>"
+                              f"<td>{mm(b['max'])}</td><td>{mm(a['max'])}</td></tr>")
     cv = ""
     if calibration.cross_validation is not None:
         c = calibration.cross_validation

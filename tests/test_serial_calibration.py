@@ -222,6 +222,11 @@ def test_6r_held_out_error_within_noise_floor_and_pinocchio_agrees(arm, tmp_path
     assert abs(held_out_pinocchio - calibration.validation.after["rms"]) < 1e-9
     robot = yourdfpy.URDF.load(str(tmp_path / "calibrated" / "arm6r.urdf"), load_meshes=False)
     assert robot.base_link == "instrument" and "target" in robot.link_map
+    robot.update_cfg(dict(zip(machine.moving_joints, held.q[0])))
+    assert np.linalg.norm(robot.get_transform("target", "instrument")[:3, 3] - predicted[0]) < 1e-9
+    if full_pose:
+        report = (tmp_path / "calibrated" / "report.html").read_text()
+        assert "orientation (mrad)" in report
 
 
 def test_standard_deviations_are_honest_monte_carlo(arm):
@@ -285,6 +290,16 @@ def test_offsets_only_estimates_offsets_and_frames(arm):
     assert steps["wrist_3_joint_tx"]["status"] == "excluded"
 
 
+def test_select_cv_keeps_the_full_set_when_the_data_determine_it(arm):
+    machine, models = arm
+    model = models[False]
+    errors = realistic_errors(machine)
+    calibration = calibrate(model, simulated(machine, model, 25, 31, errors), CalibrationOptions(noise=TRACKER_NOISE, select="cv"))
+    assert calibration.fit.correlation_tolerance == 1e-3 and len(calibration.fit.kept) == 27
+    assert set(calibration.fit.selection) == {1e-3, 1e-2, 3e-2, 0.05, 0.1, 0.15}
+    assert min(calibration.fit.selection.values()) == calibration.fit.selection[1e-3]
+
+
 # ----------------------------------------------------------------------------------- TIAGo
 
 
@@ -298,6 +313,8 @@ def test_tiago_real_data_reproduce_figaroh_training_figures(tiago):
     assert rms["none"] == pytest.approx(3.37e-3, abs=0.01e-3)
     assert rms["offsets"] == pytest.approx(2.88e-3, abs=0.01e-3)
     assert rms["full"] < 1.7e-3
+    selected = calibrate(model, data, CalibrationOptions(select="cv"))  # 37 postures are few for 33 parameters
+    assert selected.fit.correlation_tolerance == 0.1 and len(selected.fit.kept) < 33
     assert any(re.search(r"torso_lift_joint' is outside its URDF limits .* line\(s\) 6$", w) for w in data.warnings)
 
 
@@ -419,7 +436,7 @@ def edit_csv(path: Path, new: Path, edit) -> Path:
     ("still", r"the target does not move: all 30 rows have the same joint values \(lines 3-32\)"),
     ("xyz", r"missing measurement column\(s\) z"),
     ("tip", r"unknown frame 'flange'; available: base_link, shoulder_link"),
-    ("unit", r"argument --length-unit: invalid choice: 'inch'"),
+    ("unit", r"unknown length unit 'inch'; accepted: m, mm, um"),
     ("noise", r"--noise: '0.2' is an implausible noise \(above 10 mm\); a bare number is m"),
 ])
 def test_bad_input_is_a_named_error_and_writes_nothing(capsys, tmp_path, good_csv, case, pattern):
@@ -449,16 +466,11 @@ def test_bad_input_is_a_named_error_and_writes_nothing(capsys, tmp_path, good_cs
         bad, extra = path, ["--length-unit", "inch"]
     elif case == "noise":
         bad, extra = path, ["--noise", "0.2"]
-    if case not in ("tip",):
-        extra = extra or ["--tip", "tool0"]
+    if case != "tip":
+        extra = [*extra, "--tip", "tool0"]
     out = tmp_path / "out"
-    if case == "unit":
-        with pytest.raises(SystemExit):
-            run_cli(capsys, "calibrate", str(ARM), str(bad), "--out", str(out), *extra, "--tip", "tool0")
-        assert re.search(pattern, capsys.readouterr().err)
-    else:
-        status, _, err = run_cli(capsys, "calibrate", str(ARM), str(bad), "--out", str(out), *extra)
-        assert_user_error(status, err, pattern)
+    status, _, err = run_cli(capsys, "calibrate", str(ARM), str(bad), "--out", str(out), *extra)
+    assert_user_error(status, err, pattern)
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]  # no staging folder left behind
 
@@ -505,3 +517,58 @@ def test_library_errors_are_named(tmp_path, arm):
     frozen = JointMeasurements(Path("frozen.csv"), data.measurements.joint_names, data.q, np.tile(data.positions[:1], (30, 1)), None, data.measurements.lines)
     with pytest.raises(IdentifiabilityError, match=r"the measured target does not move: every point of frozen\.csv is within \S+ mm of their mean \(noise 0\.2 mm\)"):
         calibrate(models[False], prepare(machine, frozen))
+
+
+@pytest.mark.parametrize("text, pattern", [
+    ("# only a comment\n", r"c\.csv:1: no header row; expected joint columns then x,y,z\[,qx,qy,qz,qw\]"),
+    ("a,b,x,y,z\n", r"c\.csv:1: .*unexpected column\(s\) a, b"),
+    ("j1,j2,x,y,z\n", r"c\.csv:1: the file has a header but no data rows"),
+    ("j1,j1,x,y,z\n", r"c\.csv:1: column 'j1' appears twice in the header"),
+    ("j1,j2,x,y,z,qx,qy,qz\n", r"c\.csv:1: a full pose needs all of qx,qy,qz,qw; missing: qw"),
+    ("j1,x,y,z\n", r"c\.csv:1: missing joint column\(s\) j2 \(on the calibrated chain; give them, or fix them with --fix NAME=VALUE\)"),
+])
+def test_csv_reader_messages(tmp_path, text, pattern):
+    path = tmp_path / "c.csv"
+    path.write_text(text)
+    with pytest.raises(MeasurementFileError, match=pattern):
+        read_joint_csv(path, {"j1": "angle", "j2": "length"}, ["j1", "j2"])
+
+
+def test_units_are_converted_per_joint_kind(tmp_path):
+    path = tmp_path / "u.csv"
+    path.write_text("j1,j2,x,y,z\n90,250,1000,-2000,3000\n")
+    data = read_joint_csv(path, {"j1": "angle", "j2": "length"}, ["j1", "j2"], length_unit="mm", angle_unit="deg")
+    np.testing.assert_allclose(data.joints, [[np.pi / 2, 0.25]])
+    np.testing.assert_allclose(data.positions, [[1.0, -2.0, 3.0]])
+
+
+def test_fix_messages(arm, tmp_path):
+    from kincal.errors import ConfigError, MachineDefinitionError
+    from kincal.serial_calibration import parse_fixed
+
+    machine, _ = arm
+    with pytest.raises(ConfigError, match=r"--fix expects NAME=VALUE, got 'elbow_joint'"):
+        parse_fixed(["elbow_joint"], machine)
+    with pytest.raises(ConfigError, match=r"--fix gripper: not a moving joint of the chain base_link -> tool0; chain joints: shoulder_pan_joint"):
+        parse_fixed(["gripper=0"], machine)
+    assert parse_fixed(["elbow_joint=90"], machine, angle_unit="deg") == {"elbow_joint": pytest.approx(np.pi / 2)}
+    assert parse_fixed(["elbow_joint=5 mrad"], machine) == {"elbow_joint": pytest.approx(5e-3)}
+    data = JointMeasurements(Path("f.csv"), machine.moving_joints, np.zeros((3, 6)), np.zeros((3, 3)), None, np.arange(3) + 2)
+    with pytest.raises(MeasurementFileError, match=r"f\.csv: joint\(s\) elbow_joint have a column and a --fix value; give one of them"):
+        prepare(machine, data, {"elbow_joint": 0.0})
+    taken = tmp_path / "taken.urdf"
+    taken.write_text(ARM.read_text().replace('<link name="tool0"/>', '<link name="tool0"/><link name="target"/>'
+                                             '<joint name="t" type="fixed"><parent link="tool0"/><child link="target"/></joint>'))
+    with pytest.raises(MachineDefinitionError, match=r"the URDF already has link\(s\) target; the calibrated URDF adds links 'instrument' and 'target'"):
+        load_serial(taken, "tool0")
+    with pytest.raises(MachineDefinitionError, match=r"expected a URDF file \(\*\.urdf\)"):
+        load_serial(MACHINES / "tsai_pkm" / "tsai_pkm.yaml")
+
+
+def test_validation_file_must_have_the_same_readings(arm):
+    machine, models = arm
+    errors = realistic_errors(machine)
+    train = simulated(machine, models[False], 30, 3, errors)
+    poses = simulated(machine, models[True], 10, 4, errors)
+    with pytest.raises(MeasurementFileError, match=r"the validation file has other reading columns than the training file"):
+        calibrate(models[False], train, CalibrationOptions(noise=TRACKER_NOISE), validation=poses)

@@ -14,10 +14,12 @@ import sys
 from pathlib import Path
 
 from kincal.errors import UnitError
+from kincal.joint_csv import unit_factor
 from kincal.serial_calibration import (
     DEFAULT_LEVER,
     DEFAULT_NOISE,
     LOSSES,
+    SELECTIONS,
     SUBSET_LABELS,
     SUBSETS,
     CalibrationOptions,
@@ -45,10 +47,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("measurements", type=Path, help="CSV: one column per joint (URDF names), then x,y,z[,qx,qy,qz,qw]")
     parser.add_argument("--tip", help="the link carrying the target (default: the end of the URDF's longest chain)")
     parser.add_argument("--out", type=Path, help="folder for the calibrated URDF, results.json and report.html (written only on success)")
-    parser.add_argument("--length-unit", default="m", choices=sorted(LENGTH_UNITS), metavar="UNIT",
-                        help="unit of x,y,z and prismatic joints in the CSV (default m; mm, um, cm, ...)")
-    parser.add_argument("--angle-unit", default="rad", choices=sorted(ANGLE_UNITS), metavar="UNIT",
-                        help="unit of revolute joints in the CSV (default rad; deg, mrad, ...)")
+    parser.add_argument("--length-unit", default="m", metavar="UNIT",
+                        help=f"unit of x,y,z and prismatic joints in the CSV (default m; {', '.join(LENGTH_UNITS)})")
+    parser.add_argument("--angle-unit", default="rad", metavar="UNIT",
+                        help=f"unit of revolute joints in the CSV (default rad; {', '.join(ANGLE_UNITS)})")
     parser.add_argument("--parameters", default="full", choices=SUBSETS,
                         help="robot parameters to estimate: full (pruned to an identifiable set; default), offsets (joint offsets only), "
                              "none (registration only)")
@@ -64,6 +66,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--cross-validate", type=int, metavar="K",
                         help="K-fold cross-validation of registration only, offsets and full on the data (K = number of rows: leave-one-out)")
     parser.add_argument("--seed", type=int, default=0, help="shuffle of the cross-validation folds (default 0)")
+    parser.add_argument("--select", default="none", choices=SELECTIONS,
+                        help="cv: choose the pruning tolerance by 5-fold cross-validation (fewer, better-determined parameters "
+                             "when the postures are few); default none")
     parser.add_argument("--correlation-tolerance", type=float, default=1e-3, metavar="TOL",
                         help="pruning: drop a parameter whose effect is within TOL (sine of angle) of the kept ones' (default 1e-3)")
     parser.add_argument("--observability-ratio", type=float, default=0.01, metavar="RATIO",
@@ -88,7 +93,7 @@ def options_from(args: argparse.Namespace) -> CalibrationOptions:
         parameters=args.parameters, noise=_quantity(args.noise, "length", "--noise"),
         angle_noise=None if args.angle_noise is None else _quantity(args.angle_noise, "angle", "--angle-noise"),
         loss=args.loss, outlier_k=args.outlier_k, observability_ratio=args.observability_ratio,
-        correlation_tolerance=args.correlation_tolerance,
+        correlation_tolerance=args.correlation_tolerance, select=args.select,
     )
 
 
@@ -96,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_output_dir(args.out)  # fail before the work, not after
     options = options_from(args)
+    unit_factor(args.length_unit, "length")  # an unknown unit is an error before any work
+    unit_factor(args.angle_unit, "angle")
     machine = load_serial(args.urdf, args.tip)
     fixed = parse_fixed(args.fix, machine, args.length_unit, args.angle_unit)
     data = read_measurements(machine, args.measurements, fixed, args.length_unit, args.angle_unit)
@@ -128,6 +135,8 @@ def summary(calibration: SerialCalibration) -> str:
     if ident.get("theoretical") is not None:
         count += f", theory {ident['formula']} = {ident['theoretical']}"
     count += ")"
+    if result.selection is not None:
+        count += f"; pruning tolerance {result.correlation_tolerance:g} chosen by cross-validation"
     unobservable = sum(step.status == "unobservable" for step in pruned)
     lines.append(f"{SUBSET_LABELS[result.subset]}: {count}; pruned {len(pruned)} ({unobservable} unobservable, {len(pruned) - unobservable} correlated)")
     t = calibration.training
