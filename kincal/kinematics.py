@@ -21,6 +21,7 @@ are solved exactly by Newton's method on the full nonlinear model.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -331,15 +332,34 @@ class Kinematics:
             return np.tile(self.machine.home_configuration(), (count, 1))
         return np.array(np.broadcast_to(guess, (count, self.n_q)), dtype=float)
 
-    def _newton(self, q, unknowns, step, tolerance, message, shown, max_iterations: int = 40) -> np.ndarray:
-        """Batched Newton on the columns ``unknowns`` of ``q`` (in place); returns the last Jacobians."""
+    def _newton(
+        self, q: np.ndarray, unknowns: np.ndarray, step: Callable[[np.ndarray, np.ndarray], list[np.ndarray]],
+        tolerance: float, message: str, shown: np.ndarray, max_iterations: int = 40,
+    ) -> np.ndarray:
+        """Batched Newton on the columns ``unknowns`` of ``q``, in place.
+
+        ``x <- x - J^-1 r`` for every pose whose residual is still above ``tolerance``, with each
+        step limited to 0.5 (m or rad) in its largest component.
+
+        Args:
+            q: (N, n_q) start configurations, overwritten with the solutions.
+            unknowns: the columns of ``q`` solved for.
+            step: ``(q, rows) -> [r (len(rows), m, 1), J (len(rows), m, len(unknowns))]``.
+            tolerance: on the largest residual of a pose.
+            message: the error message when a pose does not converge.
+            shown: per pose, what the message shows of it (target or commands).
+            max_iterations: Newton steps before giving up.
+
+        Returns:
+            (N, m, len(unknowns)) the Jacobians at the solutions.
+        """
         count = len(q)
         active = np.arange(count)
-        jacobian = np.zeros((count, 0, len(unknowns)))
+        jacobian: np.ndarray | None = None
         for _ in range(max_iterations + 1):
             residual, derivative = step(q, active)
-            if jacobian.shape[1] != derivative.shape[1]:
-                jacobian = np.zeros((count, derivative.shape[1], len(unknowns)))
+            if jacobian is None:
+                jacobian = np.zeros((count, *derivative.shape[1:]))
             jacobian[active] = derivative
             size = np.max(np.abs(residual[:, :, 0]), axis=1) if residual.shape[1] else np.zeros(len(active))
             done = size <= tolerance
