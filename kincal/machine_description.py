@@ -403,13 +403,12 @@ def load_machine(path: str | Path, bases: Mapping[str, type[ErrorFunctionBasis]]
 
 
 def _used_joints(root: str, frames: list[str], joint_of_child: Mapping[str, Joint]) -> list[Joint]:
-    """The joints on the paths from the root to ``frames``, parents first, each once."""
+    """The joints on the paths from the root to ``frames``, each once, chain by chain (parents first)."""
     seen: dict[str, Joint] = {}
     for frame in frames:
         for joint in _chain_to(frame, root, joint_of_child):
             seen.setdefault(joint.name, joint)
-    depth = {name: len(_chain_to(j.child, root, joint_of_child)) for name, j in seen.items()}
-    return sorted(seen.values(), key=lambda j: (depth[j.name], list(seen).index(j.name)))
+    return list(seen.values())
 
 
 def _check_joint_types(joints: list[Joint], urdf_path: Path) -> None:

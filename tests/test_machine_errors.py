@@ -94,7 +94,7 @@ YAML_CASES = [
      r"unknown actuated joint 'back_qq'; available: left_j1, .*back_q, "),
     # without the back loop the back strut is on no path from the root: back_q is not a joint of the machine
     ("actuated joint of a dropped loop", lambda d: d["loops"].pop(), UnknownNameError, "actuated[2]",
-     r"unknown actuated joint 'back_q'; available: left_j1, right_j1, left_j2, right_j2, left_q, right_q, "),
+     r"unknown actuated joint 'back_q'; available: left_j1, left_j2, left_q, left_j4, left_j5, right_j1, .*right_q"),
     ("task shorter than actuated", lambda d: d.update(task=["x", "y"]), MachineDefinitionError, "task",
      r"2 task coordinates but 3 actuated joints; the NC needs one command per coordinate"),
     ("unknown task coordinate", lambda d: d.update(task=["x", "y", "w"]), ConfigError, "task[2]",
