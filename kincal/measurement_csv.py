@@ -20,8 +20,8 @@ The format, shared by every instrument::
 - One row per sample; ``sample`` counts 0, 1, ... in order, so that a lost row is found.
   Values are SI (m) and finite; blank lines are skipped.
 - A file kincal writes is replaced atomically (a temporary file in the same folder, then
-  ``os.replace``), and only if it is missing or was itself written by kincal (its first line is
-  the marker above): a measured file is never modified.
+  ``os.replace``), and only if it is missing or was itself written by kincal (it carries the
+  marker line above; :mod:`kincal.output_files`): a measured file is never modified.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ import numpy as np
 from kincal.atomic import write_text_atomic
 from kincal.csv_table import read_csv_table
 from kincal.errors import MeasurementFileError
+from kincal.output_files import check_writable, exact_number
 
 MARKER = "# kincal simulated measurement"
 
@@ -62,12 +63,7 @@ def write_measurement_csv(
         raise MeasurementFileError(
             f"readings of shape {readings.shape} do not match the {len(columns)} columns {', '.join(columns)}", str(path)
         )
-    if path.exists() and not _written_by_kincal(path):
-        raise MeasurementFileError(
-            f"refusing to overwrite a file kincal did not write (its first line is not '{MARKER}'); "
-            "write simulated data to another file",
-            str(path),
-        )
+    check_writable(path, MARKER, error=MeasurementFileError, advice="write simulated data to another file")
     lines = [
         MARKER,
         f"# instrument: {instrument}",
@@ -75,7 +71,7 @@ def write_measurement_csv(
         "# units: " + ", ".join(f"{column}={unit}" for column, unit in zip(columns, units)),
         ",".join(("sample", *columns)),
     ]
-    lines += [",".join((str(i), *(repr(float(v)) for v in row))) for i, row in enumerate(readings)]
+    lines += [",".join((str(i), *(exact_number(v) for v in row))) for i, row in enumerate(readings)]
     write_text_atomic(path, "\n".join(lines) + "\n")
 
 
@@ -123,11 +119,6 @@ def read_measurement_csv(
                 )
             values[row, k] = value
     return values
-
-
-def _written_by_kincal(path: Path) -> bool:
-    with path.open(encoding="utf-8", errors="replace") as stream:
-        return stream.readline().rstrip("\r\n") == MARKER
 
 
 def _check_comment(line: str, instrument: str, columns: Sequence[str], units: Sequence[str], where: str) -> None:

@@ -20,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from kincal.compensation import SetupResidual, StrategyResidual
 from kincal.errors import CompensationError
+from kincal.output_files import write_output
+from kincal.residual_error import SetupResidual, StrategyResidual
 
 STYLES = {  # colour, line style, width: "none" broad and pale so that a curve on top of it stays visible
     "none": ("0.55", "-", 4.0),
@@ -110,10 +111,8 @@ def write_radial_error_plot(path: Path, curves: Sequence[Curve], title: str = ""
     Raises:
         CompensationError: the folder does not exist, or ``path`` is not a ``.png``.
     """
-    from kincal.nc_parameters import write_atomic
-
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise CompensationError("the plot is a PNG: give a file name ending in .png", str(path))
-    write_atomic(path, radial_error_figure(curves, title))
+    write_output(path, radial_error_figure(curves, title), error=CompensationError)
     return path

@@ -11,32 +11,26 @@ import numpy as np
 import pytest
 
 from kincal import CompensationError, ConfigError, Kinematics, MeasurementFileError, UnknownNameError, load_machine
+from kincal.calibrated_machine import write_calibrated_machine
 from kincal.compensation import (
     Compensation,
     NcModel,
-    compare_strategies,
     compensate,
     correction_table,
     exact_commands,
     identify_nc_subset,
     machine_extended,
-    position_errors,
     strategy_b,
     strategy_c,
-    validation_poses,
 )
 from kincal.experiment import load_experiment
 from kincal.identification import identify
 from kincal.measurement_model import MeasurementModel
-from kincal.nc_parameters import (
-    read_nc_parameters,
-    read_trajectory,
-    write_atomic,
-    write_calibrated_machine,
-    write_correction_table,
-    write_nc_parameters,
-)
+from kincal.nc_parameters import read_nc_parameters, write_correction_table, write_nc_parameters
+from kincal.output_files import write_output
+from kincal.residual_error import compare_strategies, position_errors, validation_poses
 from kincal.residual_plots import curves_for, write_radial_error_plot
+from kincal.trajectory_files import read_trajectory
 from kincal.task_poses import poses_from_task
 
 MACHINES = Path(__file__).resolve().parent.parent / "machines"
@@ -286,7 +280,7 @@ def test_atomic_write_keeps_foreign_files_and_leaves_nothing_half_written(tmp_pa
     foreign = tmp_path / "commands.csv"
     foreign.write_text("x,y,z\n1,2,3\n")
     with pytest.raises(CompensationError, match="refusing to overwrite a file kincal did not write"):
-        write_atomic(foreign, "# kincal compensated commands\n", "# kincal compensated commands")
+        write_output(foreign, "# kincal compensated commands\n", "# kincal compensated commands", error=CompensationError)
     assert foreign.read_text() == "x,y,z\n1,2,3\n"
     target = tmp_path / "nc.yaml"
     target.write_text("# kincal NC parameters\nold\n")
@@ -296,7 +290,7 @@ def test_atomic_write_keeps_foreign_files_and_leaves_nothing_half_written(tmp_pa
 
     monkeypatch.setattr("kincal.atomic.os.replace", failing_replace)
     with pytest.raises(OSError, match="disk full"):
-        write_atomic(target, "# kincal NC parameters\nnew\n", "# kincal NC parameters")
+        write_output(target, "# kincal NC parameters\nnew\n", "# kincal NC parameters", error=CompensationError)
     assert target.read_text() == "# kincal NC parameters\nold\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["commands.csv", "nc.yaml"]
 

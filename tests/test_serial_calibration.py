@@ -23,22 +23,13 @@ import kincal.cli as cli
 from conftest import DATASETS, MACHINES
 from kincal.errors import IdentifiabilityError, MeasurementFileError, UnitError, UnknownNameError
 from kincal.joint_csv import JointMeasurements, matrix_quaternion, read_joint_csv
-from kincal.serial_calibration import (
-    CalibrationOptions,
-    Frames,
-    SerialModel,
-    calibrate,
-    cross_validation,
-    fit,
-    fold_indices,
-    load_serial,
-    parameter_table,
-    prepare,
-    read_measurements,
-    register,
-    simulate_readings,
-    small_transform,
-)
+from kincal.registration import Frames, register, small_transform
+from kincal.serial_calibration import calibrate, cross_validation, load_serial
+from kincal.serial_data import prepare, read_measurements
+from kincal.serial_fit import fit, fold_indices
+from kincal.serial_model import SerialModel, simulate_readings
+from kincal.serial_options import CalibrationOptions
+from kincal.serial_report import parameter_table
 
 ARM = MACHINES / "arm6r" / "arm6r.urdf"
 TIAGO = DATASETS / "tiago-mocap"
@@ -210,7 +201,7 @@ def test_6r_held_out_error_within_noise_floor_and_pinocchio_agrees(arm, tmp_path
     floor = TRACKER_NOISE * np.sqrt(3.0)  # RMS distance of the noise itself
     assert calibration.validation.before["rms"] > 50 * floor  # the errors matter ...
     assert calibration.validation.after["rms"] < 1.5 * floor  # ... and calibration removes them
-    from kincal.serial_calibration import write_outputs
+    from kincal.serial_report import write_outputs
 
     written = write_outputs(calibration, tmp_path / "calibrated")
     urdf = (tmp_path / "calibrated" / "arm6r.urdf").read_text()
@@ -544,7 +535,7 @@ def test_units_are_converted_per_joint_kind(tmp_path):
 
 def test_fix_messages(arm, tmp_path):
     from kincal.errors import ConfigError, MachineDefinitionError
-    from kincal.serial_calibration import parse_fixed
+    from kincal.serial_data import parse_fixed
 
     machine, _ = arm
     with pytest.raises(ConfigError, match=r"--fix expects NAME=VALUE, got 'elbow_joint'"):

@@ -13,26 +13,19 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+from kincal.calibrated_machine import calibrated_machine_outputs
 from kincal.commands import registry_from
 from kincal.commands.run import measurement_file
-from kincal.compensation import STRATEGIES, NcModel, compare_strategies, compensate, correction_table
+from kincal.compensation import STRATEGIES, NcModel, compensate, correction_table
 from kincal.errors import CompensationError, ConfigError, PoseError
 from kincal.experiment import load_experiment
 from kincal.identification import identify
 from kincal.kinematics import Kinematics
-from kincal.nc_parameters import (
-    COMMANDS_MARKER,
-    NC_MARKER,
-    TABLE_MARKER,
-    calibrated_machine_outputs,
-    check_writable,
-    commands_text,
-    correction_table_text,
-    nc_parameters_text,
-    read_trajectory,
-    write_all,
-)
+from kincal.nc_parameters import NC_MARKER, TABLE_MARKER, correction_table_text, nc_parameters_text
+from kincal.output_files import check_writable, write_all
 from kincal.report_units import display_value
+from kincal.residual_error import compare_strategies
+from kincal.trajectory_files import COMMANDS_MARKER, commands_text, read_trajectory
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -87,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     trajectory = read_trajectory(args.trajectory, machine)
     for path, marker in ((args.out, COMMANDS_MARKER), (args.nc_parameters, NC_MARKER), (args.table, TABLE_MARKER)):
         if path is not None:
-            check_writable(path, marker)
+            check_writable(path, marker, error=CompensationError)
 
     identification = identify(experiment, files, Kinematics(machine, jit=args.jit))
     compensation = compensate(identification, args.strategy, args.extra)
@@ -126,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     if args.calibrated_machine:
         outputs += calibrated_machine_outputs(args.calibrated_machine, machine, identification.values(), note=f"identified from {args.experiment}")
         folders = (args.calibrated_machine,)
-    write_all(outputs, folders)
+    write_all(outputs, folders, error=CompensationError)
 
     print(f"strategy  {compensation.label}: {len(commands)} poses -> {args.out}")
     for i, p in enumerate(machine.parameters):
