@@ -7,12 +7,11 @@
 3. the EIJ at every measurement pose, exact or interpolated on a grid;
 4. ``M`` (machine and instrument columns) with ``y - y_0 = M e``;
 5. pruning (unobservable, then correlated parameters);
-6. weighted linear least squares, then (by default) Levenberg-Marquardt on the full model.
+6. weighted linear least squares, then (by default) damped Gauss-Newton on the full model.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,6 +24,7 @@ from kincal.least_squares import Estimate, refine_nonlinear, solve_linear
 from kincal.measurement_model import MeasurementModel, SetupModel
 from kincal.observability import condition_number, observability_indices
 from kincal.pruning import PruningResult, prune
+from kincal.stopwatch import Stopwatch
 from kincal.task_poses import poses_from_task
 
 UNOBSERVABLE_HINT = "add a set-up whose readings it moves: another plane, radius or ball location, or another instrument"
@@ -153,14 +153,8 @@ def identify(experiment: Experiment, measurement_files: list | None = None, kine
     Raises:
         PoseError, MeasurementFileError, IdentifiabilityError, SolverError: see each step.
     """
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
-
-    def lap(name: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
-        timings[name] = timings.get(name, 0.0) + now - clock
-        clock = now
+    stopwatch = Stopwatch()
+    lap = stopwatch.lap
 
     kinematics = kinematics or Kinematics(experiment.machine)
     parameters = experiment.parameters
@@ -208,5 +202,5 @@ def identify(experiment: Experiment, measurement_files: list | None = None, kine
     lap("solve")
     return Identification(
         experiment, kinematics, model, observed, sigma, nominal, matrix, pruning, linear, final, true_values,
-        interpolation_error, nodes, timings,
+        interpolation_error, nodes, stopwatch.timings,
     )

@@ -12,12 +12,15 @@ from typing import Any
 import numpy as np
 
 import kincal
-from kincal.atomic import write_text_atomic
+from kincal.errors import ConfigError
 from kincal.identification import Identification
+from kincal.output_files import write_output
 from kincal.report_units import display_value
 
 SCHEMA = "kincal-results"
 SCHEMA_VERSION = 1
+RESULTS_MARKER = f'"schema": "{SCHEMA}",'
+"""The second line of every results.json kincal writes (``json.dumps(indent=1)``)."""
 
 
 def _finite(value: float) -> float | None:
@@ -79,8 +82,12 @@ def results_document(result: Identification) -> dict[str, Any]:
 
 
 def write_results(path: str | Path, result: Identification) -> None:
-    """Write ``results.json`` atomically."""
-    write_text_atomic(path, json.dumps(results_document(result), indent=1) + "\n")
+    """Write ``results.json`` atomically; a file of that name that kincal did not write is refused.
+
+    Raises:
+        ConfigError: the target exists and is not a kincal results file.
+    """
+    write_output(Path(path), json.dumps(results_document(result), indent=1) + "\n", RESULTS_MARKER, error=ConfigError)
 
 
 def _show(value: float | None, kind: str) -> str:

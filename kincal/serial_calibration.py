@@ -26,7 +26,6 @@ Units: SI (m, rad) everywhere.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +41,7 @@ from kincal.serial_fit import Fit, fit, fold_indices
 from kincal.serial_model import SerialModel
 from kincal.serial_options import SUBSET_LABELS, SUBSETS, CalibrationOptions
 from kincal.spatial import rotation_error
+from kincal.stopwatch import Stopwatch
 from kincal.urdf_export import ExtraJoint, calibrated_urdf
 
 INSTRUMENT_LINK = "instrument"
@@ -240,14 +240,8 @@ def calibrate(
         MeasurementFileError: the data's readings (position or pose) are not the model's.
     """
     options = options or CalibrationOptions()
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
-
-    def lap(name: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
-        timings[name] = timings.get(name, 0.0) + now - clock
-        clock = now
+    stopwatch = Stopwatch()
+    lap = stopwatch.lap
 
     full_pose = data.measurements.full_pose
     urdf_path = model.machine.urdf_path
@@ -291,7 +285,7 @@ def calibrate(
     if cross_validate:
         calibration.cross_validation = cross_validation(model, data, options, cross_validate, seed)
         lap("cross_validation")
-    calibration.timings = timings
+    calibration.timings = stopwatch.timings
     return calibration
 
 

@@ -40,7 +40,7 @@ class CalibrationOptions:
             docstring).
         observability_ratio: pruning's step 1 threshold (on the tolerance-scaled ``M``).
         correlation_tolerance: pruning's step 2 threshold.
-        max_iterations: the most model evaluations of each Levenberg-Marquardt solve.
+        max_iterations: the most model evaluations of each nonlinear solve.
         select: ``none``, or ``cv``: choose ``correlation_tolerance`` among
             :data:`SELECT_GRID` by 5-fold cross-validation on the training data (fewer,
             better-determined parameters when the postures are few for the model).

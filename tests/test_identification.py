@@ -236,3 +236,13 @@ def test_setup_leaving_the_workspace_names_the_setup_and_sample(tmp_path):
 def test_bad_experiment_files_name_the_key(tmp_path, change, error, message):
     with pytest.raises(error, match=message):
         load_experiment(write_experiment(tmp_path, change))
+
+
+def test_run_refuses_a_foreign_results_file_and_writes_nothing(tmp_path, capsys):
+    from kincal.cli import main
+
+    (tmp_path / "results.json").write_text('{"mine": true}\n')
+    assert main(["run", str(PAPER), "--out", str(tmp_path)]) == 2
+    assert "refusing to overwrite a file kincal did not write" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results.json"]
+    assert (tmp_path / "results.json").read_text() == '{"mine": true}\n'

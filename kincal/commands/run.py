@@ -12,7 +12,9 @@ from kincal.errors import ConfigError
 from kincal.experiment import Experiment, load_experiment
 from kincal.identification import identify
 from kincal.kinematics import Kinematics
-from kincal.results import format_table, write_results
+from kincal.measurement_csv import MARKER as MEASUREMENT_MARKER
+from kincal.output_files import check_writable
+from kincal.results import RESULTS_MARKER, format_table, write_results
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -73,9 +75,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def write_outputs(folder: Path, result) -> None:
-    """``results.json``, and for a simulation the measurement files it simulated."""
+    """``results.json``, and for a simulation the measurement files it simulated.
+
+    Every target is checked first (a file kincal did not write is never replaced), so a refusal
+    leaves nothing half-written.
+    """
     before = time.perf_counter()
+    check_writable(folder / "results.json", RESULTS_MARKER, error=ConfigError)
     if result.experiment.simulated:
+        for entry in result.experiment.setups:
+            check_writable(measurement_file(folder / "measurements", entry), MEASUREMENT_MARKER, error=ConfigError)
         (folder / "measurements").mkdir(parents=True, exist_ok=True)
         start = 0
         for setup_model, entry in zip(result.model.setups, result.experiment.setups):
