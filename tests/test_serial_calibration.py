@@ -563,3 +563,16 @@ def test_validation_file_must_have_the_same_readings(arm):
     poses = simulated(machine, models[True], 10, 4, errors)
     with pytest.raises(MeasurementFileError, match=r"the validation file has other reading columns than the training file"):
         calibrate(models[False], train, CalibrationOptions(noise=TRACKER_NOISE), validation=poses)
+
+
+def test_summary_says_when_cross_validation_prefers_a_smaller_model(capsys, tmp_path):
+    """On TIAGo's 37 postures the full model predicts held-out postures worse than offsets only."""
+    from kincal.cli import main
+
+    folder = DATASETS / "tiago-mocap"
+    code = main(["calibrate", str(folder / "tiago.urdf"), str(folder / "train.csv"), "--tip", "wrist_ft_tool_link",
+                 "--out", str(tmp_path / "out"), "--cross-validate", "5"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert re.search(r"note: (registration only|joint offsets) predicts held-out postures best; the calibrated model \(full geometry\) "
+                     r"overfits these 37 postures", out)

@@ -140,6 +140,11 @@ def summary(calibration: SerialCalibration) -> str:
         cv = calibration.cross_validation
         lines.append(f"cross-validation ({cv.folds}-fold, seed {cv.seed}), held-out RMS (mm): "
                      + ", ".join(f"{r['label']} {r['rms'] * 1e3:.3f} (training {r['train_rms'] * 1e3:.3f})" for r in cv.results.values()))
+        best = min(cv.results.values(), key=lambda r: r["rms"])
+        if best["label"] != SUBSET_LABELS[result.subset]:
+            lines.append(f"note: {best['label']} predicts held-out postures best; the calibrated model "
+                         f"({SUBSET_LABELS[result.subset]}) overfits these {len(calibration.data.q)} postures: "
+                         "measure more postures, or try --select cv or --parameters offsets")
     lines.append(f"residual ratio s = {result.estimate.residual_variance ** 0.5:.3g} (1 when the noise model is right)")
     if calibration.rejected_lines:
         lines.append(f"rejected rows (file lines): {', '.join(map(str, calibration.rejected_lines))}")
