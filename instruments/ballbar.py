@@ -49,7 +49,7 @@ import numpy as np
 
 from kincal.errors import ConfigError
 from kincal.hookspecs import hookimpl
-from kincal.instrument import BlockReader, Instrument, Option, Setup, perpendicular_axes, translation_poses
+from kincal.instrument import BlockReader, Instrument, Option, Setup, key_path, perpendicular_axes, translation_poses
 from kincal.parameters import Parameter
 
 PLANES: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
@@ -134,7 +134,7 @@ class Ballbar(Instrument[BallbarSetup]):
     def parse_setup(self, block: dict[str, Any], where: str) -> BallbarSetup:
         reader = BlockReader(block, where, SETUP_KEYS)
         if reader.has("plane") and reader.has("normal"):
-            raise ConfigError("give either 'plane' or 'normal', not both", f"{where}.normal")
+            raise ConfigError("give either 'plane' or 'normal', not both", key_path(where, "normal"))
         if reader.has("normal"):
             u, v = perpendicular_axes(np.array(reader.direction("normal")))
         else:

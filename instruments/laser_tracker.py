@@ -42,7 +42,7 @@ import numpy as np
 
 from kincal.errors import ConfigError
 from kincal.hookspecs import hookimpl
-from kincal.instrument import BlockReader, Instrument, Option, Setup
+from kincal.instrument import BlockReader, Instrument, Option, Setup, key_path
 from kincal.parameters import Parameter
 from kincal.spatial import rot_x, rot_y, rot_z, rpy_matrix
 
@@ -103,7 +103,7 @@ class LaserTracker(Instrument[TrackerSetup]):
         reader = BlockReader(block, where, SETUP_KEYS)
         if reader.has("points") == reader.has("grid"):
             raise ConfigError("give the tool poses as exactly one of 'points' or 'grid'", where)
-        poses = _points(block["points"], f"{where}.points") if reader.has("points") else _grid(reader.mapping("grid", GRID_KEYS))
+        poses = _points(block["points"], key_path(where, "points")) if reader.has("points") else _grid(reader.mapping("grid", GRID_KEYS))
         px, py, pz = reader.vector("tracker_position")
         roll, pitch, yaw = reader.vector("tracker_rpy", ("angle",) * 3, default=[0.0, 0.0, 0.0])
         rx, ry, rz = reader.vector("reflector", default=[0.0, 0.0, 0.0])

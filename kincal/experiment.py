@@ -13,7 +13,7 @@ from typing import Any
 
 from kincal.catalog import resolve_machine
 from kincal.errors import ConfigError, UnknownNameError
-from kincal.instrument import BlockReader, Instrument, Setup
+from kincal.instrument import BlockReader, Instrument, Setup, key_path
 from kincal.machine_description import Machine, load_machine, load_yaml
 from kincal.parameters import Parameter
 from kincal.plugin_manager import Registry, default_registry
@@ -106,10 +106,10 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
     where = str(path)
     top = BlockReader(load_yaml(path), where, TOP_KEYS)
     if top.whole("kincal_experiment", 1) != 1:
-        raise ConfigError("unsupported schema version; accepted: 1", f"{where}.kincal_experiment")
+        raise ConfigError("unsupported schema version; accepted: 1", key_path(where, "kincal_experiment"))
     machine_value = top.get("machine", None)
     if not isinstance(machine_value, str):
-        raise ConfigError(f"expected a machine name or file, got {machine_value!r}", f"{where}.machine")
+        raise ConfigError(f"expected a machine name or file, got {machine_value!r}", key_path(where, "machine"))
     relative = path.parent / machine_value
     machine_path = relative if relative.is_file() else resolve_machine(machine_value, registry.machine_dirs)
     machine = load_machine(machine_path, registry.bases)
@@ -119,10 +119,10 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
     next_index = max((p.index for p in machine.parameters), default=0) + 1
     entries = top.get("instruments", None)
     if not isinstance(entries, list) or not entries:
-        raise ConfigError("expected a non-empty list of instruments", f"{where}.instruments")
+        raise ConfigError("expected a non-empty list of instruments", key_path(where, "instruments"))
     labels: set[str] = set()
     for i, raw in enumerate(entries):
-        key = f"{where}.instruments[{i}]"
+        key = key_path(where, f"instruments[{i}]")
         entry = BlockReader(raw, key, INSTRUMENT_KEYS)
         label = entry.label()
         if label in labels:
@@ -173,10 +173,10 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
     names = [p.name for p in all_parameters]
     preferred = top.get("preferred", [])
     if not isinstance(preferred, list) or not all(isinstance(n, str) for n in preferred):
-        raise ConfigError(f"expected a list of error-source names, got {preferred!r}", f"{where}.preferred")
+        raise ConfigError(f"expected a list of error-source names, got {preferred!r}", key_path(where, "preferred"))
     for k, name in enumerate(preferred):
         if name not in names:
-            raise UnknownNameError("error source", name, names, f"{where}.preferred[{k}]")
+            raise UnknownNameError("error source", name, names, key_path(where, f"preferred[{k}]"))
     values["preferred"] = tuple(preferred)
     if top.has("solver"):
         solver = top.mapping("solver", SOLVER_KEYS)
@@ -206,7 +206,7 @@ def _add_instrument_errors(instrument: Instrument, label: str, next_index: int, 
 def _fraction(reader: BlockReader, key: str, default: float) -> float:
     value = reader.get(key, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < value < 1.0:
-        raise ConfigError(f"expected a number between 0 and 1, got {value!r}", f"{reader.where}.{key}")
+        raise ConfigError(f"expected a number between 0 and 1, got {value!r}", key_path(reader.where, key))
     return float(value)
 
 

@@ -91,7 +91,7 @@ class Instrument(Generic[SetupT]):
         where: file and key path of the instrument entry, for error messages.
 
     Raises:
-        ConfigError: an unknown option key (named as ``where.key``).
+        ConfigError: an unknown option key (named by :func:`key_path`).
         UnitError: an option of the wrong kind of unit, or negative.
     """
 
@@ -126,7 +126,7 @@ class Instrument(Generic[SetupT]):
             where: file and key path of the block, for error messages.
 
         Raises:
-            ConfigError: a missing, unknown or ill-typed key (named as ``where.key``).
+            ConfigError: a missing, unknown or ill-typed key (named by :func:`key_path`).
             UnitError: a quantity with a unit of the wrong kind.
         """
         raise NotImplementedError  # abstract
@@ -226,8 +226,16 @@ class Instrument(Generic[SetupT]):
         )
 
 
+def key_path(where: str, key: str) -> str:
+    """Where ``key`` of the mapping at ``where`` is, for messages: ``file: a.b`` then ``file: a.b.key``.
+
+    A ``where`` without ``": "`` is a file: its keys are ``file: key``.
+    """
+    return f"{where}.{key}" if ": " in where else f"{where}: {key}"
+
+
 class BlockReader:
-    """Reads the keys of one YAML mapping, naming ``where.key`` in every error.
+    """Reads the keys of one YAML mapping, naming ``key_path(where, key)`` in every error.
 
     Args:
         block: the mapping.
@@ -243,7 +251,7 @@ class BlockReader:
             raise ConfigError(f"expected a mapping with keys {', '.join(accepted) or '(none)'}, got {block!r}", where)
         for key in block:
             if key not in accepted:
-                raise ConfigError(f"unknown key '{key}'; accepted: {', '.join(accepted) or '(none)'}", f"{where}.{key}")
+                raise ConfigError(f"unknown key '{key}'; accepted: {', '.join(accepted) or '(none)'}", key_path(where, key))
         self.block = block
         self.where = where
 
@@ -256,20 +264,20 @@ class BlockReader:
         if key in self.block:
             return self.block[key]
         if default is _REQUIRED:
-            raise ConfigError(f"missing required key '{key}'", f"{self.where}.{key}")
+            raise ConfigError(f"missing required key '{key}'", key_path(self.where, key))
         return default
 
     def label(self) -> str:
         """The required ``label``: a non-empty name without spaces or commas."""
         value = self.get("label", _REQUIRED)
         if not isinstance(value, str) or not value or any(c in value for c in " ,\t\n"):
-            raise ConfigError(f"'label' must be a non-empty name without spaces or commas, got {value!r}", f"{self.where}.label")
+            raise ConfigError(f"'label' must be a non-empty name without spaces or commas, got {value!r}", key_path(self.where, "label"))
         return value
 
     def quantity(self, key: str, kind: str, default: object = _REQUIRED, minimum: float | None = None) -> float:
         """A quantity in SI (``"150 mm"`` or a bare SI number), optionally bounded below."""
         value = self.get(key, default)
-        where = f"{self.where}.{key}"
+        where = key_path(self.where, key)
         number = parse_quantity(value, kind, where)
         if not math.isfinite(number):
             raise UnitError(f"expected a finite {kind}, got {value!r}", where)
@@ -281,7 +289,7 @@ class BlockReader:
         """A length > 0, m."""
         value = self.quantity(key, "length", default)
         if value <= 0.0:
-            raise UnitError(f"expected a positive length, got {self.block.get(key, default)!r}", f"{self.where}.{key}")
+            raise UnitError(f"expected a positive length, got {self.block.get(key, default)!r}", key_path(self.where, key))
         return value
 
     def angle(self, key: str, default: object = _REQUIRED) -> float:
@@ -290,13 +298,13 @@ class BlockReader:
         if abs(value) > 2.0 * math.pi + 1e-9:
             raise UnitError(
                 f"angle {value:g} rad is more than one turn; bare numbers are SI (rad) — write a unit, like '90 deg'",
-                f"{self.where}.{key}",
+                key_path(self.where, key),
             )
         return value
 
     def vector(self, key: str, kinds: tuple[str, ...] = ("length",) * 3, default: object = _REQUIRED) -> tuple[float, ...]:
         """A list of quantities, one per entry of ``kinds`` (``[x, y, z]`` by default), SI."""
-        return self.vector_of(self.get(key, default), kinds, f"{self.where}.{key}")
+        return self.vector_of(self.get(key, default), kinds, key_path(self.where, key))
 
     @staticmethod
     def vector_of(value: object, kinds: tuple[str, ...], where: str) -> tuple[float, ...]:
@@ -311,7 +319,7 @@ class BlockReader:
     def direction(self, key: str, default: object = _REQUIRED) -> tuple[float, float, float]:
         """A non-zero vector ``[x, y, z]`` (bare numbers), normalised to unit length."""
         value = self.get(key, default)
-        where = f"{self.where}.{key}"
+        where = key_path(self.where, key)
         if (
             not isinstance(value, (list, tuple))
             or len(value) != 3
@@ -328,7 +336,7 @@ class BlockReader:
         """A whole number >= ``minimum``."""
         value = self.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise ConfigError(f"expected a whole number >= {minimum}, got {value!r}", f"{self.where}.{key}")
+            raise ConfigError(f"expected a whole number >= {minimum}, got {value!r}", key_path(self.where, key))
         return value
 
     def wholes(self, key: str, count: int, minimum: int, default: object = _REQUIRED) -> tuple[int, ...]:
@@ -339,26 +347,26 @@ class BlockReader:
             and len(value) == count
             and all(isinstance(n, int) and not isinstance(n, bool) and n >= minimum for n in value)
         ):
-            raise ConfigError(f"expected a list of {count} whole numbers >= {minimum}, got {value!r}", f"{self.where}.{key}")
+            raise ConfigError(f"expected a list of {count} whole numbers >= {minimum}, got {value!r}", key_path(self.where, key))
         return tuple(value)
 
     def choice(self, key: str, choices: tuple[str, ...], default: object = _REQUIRED) -> str:
         """One of ``choices``."""
         value = self.get(key, default)
         if value not in choices:
-            raise ConfigError(f"expected one of {', '.join(choices)}, got {value!r}", f"{self.where}.{key}")
+            raise ConfigError(f"expected one of {', '.join(choices)}, got {value!r}", key_path(self.where, key))
         return str(value)
 
     def boolean(self, key: str, default: object = _REQUIRED) -> bool:
         """``true`` or ``false``."""
         value = self.get(key, default)
         if not isinstance(value, bool):
-            raise ConfigError(f"expected true or false, got {value!r}", f"{self.where}.{key}")
+            raise ConfigError(f"expected true or false, got {value!r}", key_path(self.where, key))
         return value
 
     def mapping(self, key: str, accepted: tuple[str, ...]) -> BlockReader:
         """A nested mapping with the ``accepted`` keys, as a reader of its own."""
-        return BlockReader(self.get(key, _REQUIRED), f"{self.where}.{key}", accepted)
+        return BlockReader(self.get(key, _REQUIRED), key_path(self.where, key), accepted)
 
 
 def perpendicular_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -9,12 +9,13 @@ import casadi as ca
 from kincal.basis import ErrorFunctionBasis
 from kincal.errors import ConfigError
 from kincal.hookspecs import hookimpl
+from kincal.instrument import key_path
 
 
 def _whole_number(options: dict[str, Any], key: str, default: int, minimum: int, where: str) -> int:
     value = options.get(key, default)
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ConfigError(f"'{key}' must be a whole number >= {minimum}, got {value!r}", f"{where}.{key}")
+        raise ConfigError(f"'{key}' must be a whole number >= {minimum}, got {value!r}", key_path(where, key))
     return value
 
 
@@ -32,14 +33,14 @@ class Polynomial(ErrorFunctionBasis):
         self.degree = _whole_number(options, "degree", 1, 0, where)
         x0 = options.get("x0", 0.0)
         if isinstance(x0, bool) or not isinstance(x0, (int, float)):
-            raise ConfigError(f"'x0' must be a number (m or rad), got {x0!r}", f"{where}.x0")
+            raise ConfigError(f"'x0' must be a number (m or rad), got {x0!r}", key_path(where, "x0"))
         self.x0 = float(x0)
         constant = options.get("constant", True)
         if not isinstance(constant, bool):
-            raise ConfigError(f"'constant' must be true or false, got {constant!r}", f"{where}.constant")
+            raise ConfigError(f"'constant' must be true or false, got {constant!r}", key_path(where, "constant"))
         self.first = 0 if constant else 1
         if self.first > self.degree:
-            raise ConfigError("a polynomial with 'constant: false' needs degree >= 1", f"{where}.degree")
+            raise ConfigError("a polynomial with 'constant: false' needs degree >= 1", key_path(where, "degree"))
 
     def suffixes(self) -> list[str]:
         return [f"c{k}" for k in range(self.first, self.degree + 1)]
@@ -65,7 +66,7 @@ class Fourier(ErrorFunctionBasis):
         self.order = _whole_number(options, "order", 1, 1, where)
         constant = options.get("constant", False)
         if not isinstance(constant, bool):
-            raise ConfigError(f"'constant' must be true or false, got {constant!r}", f"{where}.constant")
+            raise ConfigError(f"'constant' must be true or false, got {constant!r}", key_path(where, "constant"))
         self.constant = constant
 
     def suffixes(self) -> list[str]:

@@ -238,16 +238,16 @@ def test_ballbar_arc_and_direction() -> None:
 @pytest.mark.parametrize(
     ("change", "error", "message"),
     [
-        ({"colour": "red"}, ConfigError, r"^t\.colour: unknown key 'colour'; accepted: label, table_ball, "),
-        ({"radius": "150 deg"}, UnitError, r"^t\.radius: 'deg' is not a unit of length \('deg' is a unit of angle\)"),
-        ({"radius": "-1 mm"}, UnitError, r"^t\.radius: expected a positive length, got '-1 mm'"),
-        ({"plane": "XZ"}, ConfigError, r"^t\.plane: expected one of XY, YZ, ZX, got 'XZ'"),
-        ({"normal": [0, 0, 1]}, ConfigError, r"^t\.normal: give either 'plane' or 'normal', not both"),
-        ({"samples": 2}, ConfigError, r"^t\.samples: expected a whole number >= 3, got 2"),
-        ({"end_angle": 360}, UnitError, r"^t\.end_angle: angle 360 rad is more than one turn; .* like '90 deg'"),
-        ({"table_ball": [0, 0]}, ConfigError, r"^t\.table_ball: expected a list of 3 quantities \(length, length, length\)"),
-        ({"table_ball": None}, ConfigError, r"^t\.table_ball: expected a list of 3 quantities"),
-        ({"label": "a b"}, ConfigError, r"^t\.label: 'label' must be a non-empty name without spaces or commas"),
+        ({"colour": "red"}, ConfigError, r"^t: colour: unknown key 'colour'; accepted: label, table_ball, "),
+        ({"radius": "150 deg"}, UnitError, r"^t: radius: 'deg' is not a unit of length \('deg' is a unit of angle\)"),
+        ({"radius": "-1 mm"}, UnitError, r"^t: radius: expected a positive length, got '-1 mm'"),
+        ({"plane": "XZ"}, ConfigError, r"^t: plane: expected one of XY, YZ, ZX, got 'XZ'"),
+        ({"normal": [0, 0, 1]}, ConfigError, r"^t: normal: give either 'plane' or 'normal', not both"),
+        ({"samples": 2}, ConfigError, r"^t: samples: expected a whole number >= 3, got 2"),
+        ({"end_angle": 360}, UnitError, r"^t: end_angle: angle 360 rad is more than one turn; .* like '90 deg'"),
+        ({"table_ball": [0, 0]}, ConfigError, r"^t: table_ball: expected a list of 3 quantities \(length, length, length\)"),
+        ({"table_ball": None}, ConfigError, r"^t: table_ball: expected a list of 3 quantities"),
+        ({"label": "a b"}, ConfigError, r"^t: label: 'label' must be a non-empty name without spaces or commas"),
     ],
 )
 def test_ballbar_setup_errors(change: dict[str, Any], error: type[Exception], message: str) -> None:
@@ -257,7 +257,7 @@ def test_ballbar_setup_errors(change: dict[str, Any], error: type[Exception], me
 
 
 def test_missing_setup_key() -> None:
-    with pytest.raises(ConfigError, match=r"^t\.radius: missing required key 'radius'$"):
+    with pytest.raises(ConfigError, match=r"^t: radius: missing required key 'radius'$"):
         BALLBAR.parse_setup({"label": "A", "table_ball": [0, 0, 0], "samples": 51}, "t")
 
 
@@ -265,11 +265,11 @@ def test_instrument_options() -> None:
     setup = BALLBAR.parse_setup({"label": "A", "table_ball": [0, 0, 0], "radius": 0.1, "samples": 3}, "t")
     np.testing.assert_array_equal(Ballbar({"noise": "0.2 um"}, "e").noise(setup, np.zeros((3, 1))), np.full((3, 1), 0.2e-6))
     np.testing.assert_array_equal(BALLBAR.noise(setup, np.zeros((3, 1))), np.full((3, 1), 0.5e-6))
-    with pytest.raises(ConfigError, match=r"^exp\.yaml:instruments\[0\]\.nois: unknown key 'nois'; accepted: noise$"):
-        Ballbar({"nois": "1 um"}, "exp.yaml:instruments[0]")
-    with pytest.raises(UnitError, match=r"^e\.noise: 'ppm' is not a unit of length"):
+    with pytest.raises(ConfigError, match=r"^exp\.yaml: instruments\[0\]\.options\.nois: unknown key 'nois'; accepted: noise$"):
+        Ballbar({"nois": "1 um"}, "exp.yaml: instruments[0].options")
+    with pytest.raises(UnitError, match=r"^e: noise: 'ppm' is not a unit of length"):
         Ballbar({"noise": "1 ppm"}, "e")
-    with pytest.raises(UnitError, match=r"^e\.noise: expected a length >= 0 m, got '-1 um'"):
+    with pytest.raises(UnitError, match=r"^e: noise: expected a length >= 0 m, got '-1 um'"):
         Ballbar({"noise": "-1 um"}, "e")
 
 
@@ -292,9 +292,9 @@ def test_interferometer_runs_and_cosine_error() -> None:
 
 
 def test_interferometer_direction_errors() -> None:
-    with pytest.raises(ConfigError, match=r"^t\.direction: expected a non-zero direction, got \[0, 0, 0\]$"):
+    with pytest.raises(ConfigError, match=r"^t: direction: expected a non-zero direction, got \[0, 0, 0\]$"):
         INTERFEROMETER.parse_setup({"label": "X", "start": [0, 0, 0], "direction": [0, 0, 0], "length": 1, "samples": 3}, "t")
-    with pytest.raises(ConfigError, match=r"^t\.bidirectional: expected true or false, got 'yes'$"):
+    with pytest.raises(ConfigError, match=r"^t: bidirectional: expected true or false, got 'yes'$"):
         INTERFEROMETER.parse_setup(
             {"label": "X", "start": [0, 0, 0], "direction": [1, 0, 0], "length": 1, "samples": 3, "bidirectional": "yes"}, "t"
         )
@@ -329,9 +329,9 @@ def test_tracker_grid_and_points() -> None:
     ("change", "message"),
     [
         ({}, r"^t: give the tool poses as exactly one of 'points' or 'grid'$"),
-        ({"points": [[0, 0]]}, r"^t\.points\[0\]: expected \[x, y, z\] or \[x, y, z, roll, pitch, yaw\], got \[0, 0\]$"),
-        ({"grid": {"center": [0, 0, 0], "size": [1, 1, 1], "shape": [2, 0, 2]}}, r"^t\.grid\.shape: expected a list of 3 whole numbers >= 1"),
-        ({"grid": {"center": [0, 0, 0], "size": [1, 1, 1], "shape": [2, 2, 2], "step": 1}}, r"^t\.grid\.step: unknown key 'step'"),
+        ({"points": [[0, 0]]}, r"^t: points\[0\]: expected \[x, y, z\] or \[x, y, z, roll, pitch, yaw\], got \[0, 0\]$"),
+        ({"grid": {"center": [0, 0, 0], "size": [1, 1, 1], "shape": [2, 0, 2]}}, r"^t: grid\.shape: expected a list of 3 whole numbers >= 1"),
+        ({"grid": {"center": [0, 0, 0], "size": [1, 1, 1], "shape": [2, 2, 2], "step": 1}}, r"^t: grid\.step: unknown key 'step'"),
     ],
 )
 def test_tracker_setup_errors(change: dict[str, Any], message: str) -> None:

@@ -34,7 +34,7 @@ import numpy as np
 
 from kincal.errors import ConfigError
 from kincal.hookspecs import hookimpl
-from kincal.instrument import BlockReader, Instrument, Option, Setup, translation_poses
+from kincal.instrument import BlockReader, Instrument, Option, Setup, key_path, translation_poses
 from kincal.parameters import Parameter
 
 
@@ -66,7 +66,7 @@ class DialGauge(Instrument[GaugeSetup]):
         reader = BlockReader(block, where, ("label", "plane_point", "plane_normal", "sphere", "sphere_radius", "points"))
         points = block.get("points")
         if not isinstance(points, list) or not points:
-            raise ConfigError(f"expected a non-empty list of tool origins [x, y, z], got {points!r}", f"{where}.points")
+            raise ConfigError(f"expected a non-empty list of tool origins [x, y, z], got {points!r}", key_path(where, "points"))
         return GaugeSetup(
             label=reader.label(),
             samples=len(points),
@@ -74,7 +74,7 @@ class DialGauge(Instrument[GaugeSetup]):
             plane_normal=reader.direction("plane_normal"),
             sphere=reader.vector("sphere", default=[0.0, 0.0, 0.0]),
             sphere_radius=reader.quantity("sphere_radius", "length", 0.0, minimum=0.0),
-            points=tuple(BlockReader.vector_of(p, ("length",) * 3, f"{where}.points[{i}]") for i, p in enumerate(points)),
+            points=tuple(BlockReader.vector_of(p, ("length",) * 3, key_path(where, f"points[{i}]")) for i, p in enumerate(points)),
         )
 
     def trajectory(self, setup: GaugeSetup) -> np.ndarray:
