@@ -13,11 +13,12 @@ from typing import Any
 
 from kincal.catalog import resolve_machine
 from kincal.errors import ConfigError, UnknownNameError
-from kincal.instrument import BlockReader, Instrument, Setup, key_path
+from kincal.instrument import Instrument, Setup
 from kincal.machine_description import Machine, load_machine, load_yaml
 from kincal.parameters import Parameter
 from kincal.plugin_manager import Registry, default_registry
 from kincal.units import parse_quantity
+from kincal.yaml_block import BlockReader, key_path
 
 TOP_KEYS = ("kincal_experiment", "machine", "description", "instruments", "eij", "pruning", "preferred", "solver", "simulation")
 INSTRUMENT_KEYS = ("label", "type", "options", "errors", "setups")

@@ -22,6 +22,7 @@ from kincal.basis import ErrorFunctionBasis
 from kincal.errors import ConfigError, MachineDefinitionError, UnknownNameError
 from kincal.parameters import COMPONENTS, ROTATIONS, TRANSLATIONS, Parameter, component_kind
 from kincal.units import check_plausible_tolerance, parse_quantity
+from kincal.yaml_block import key_path
 
 TASK_COORDINATES = ("x", "y", "z", "rx", "ry", "rz")
 LOOP_TYPES = ("full", "position")
@@ -252,7 +253,7 @@ class _Reader:
         self.path = path
 
     def where(self, key: str) -> str:
-        return f"{self.path}: {key}" if key else str(self.path)
+        return key_path(str(self.path), key) if key else str(self.path)
 
     def mapping(self, value: Any, key: str, allowed: tuple[str, ...]) -> dict[str, Any]:
         if not isinstance(value, dict):

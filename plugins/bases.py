@@ -9,7 +9,7 @@ import casadi as ca
 from kincal.basis import ErrorFunctionBasis
 from kincal.errors import ConfigError
 from kincal.hookspecs import hookimpl
-from kincal.instrument import key_path
+from kincal.yaml_block import key_path
 
 
 def _whole_number(options: dict[str, Any], key: str, default: int, minimum: int, where: str) -> int:
