@@ -6,6 +6,7 @@ import argparse
 
 from kincal.catalog import resolve_machine
 from kincal.commands import registry_from
+from kincal.error_effects import error_effects
 from kincal.kinematics import Kinematics
 from kincal.machine_description import Machine, load_machine
 from kincal.report_units import display_value
@@ -43,11 +44,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"\nloops ({kinematics.n_h} closure equations)")
         for loop in machine.loops:
             print(f"  {loop.name:<14} {loop.frame_a} == {loop.frame_b}  ({loop.type})")
-    print(f"\nerror sources ({len(machine.parameters)})")
-    print(f"  {'#':>3}  {'name':<24} {'joint.component':<28} {'tolerance':>12}  nc  pref  meaning")
+    effects = error_effects(kinematics)
+    print(f"\nerror sources ({len(machine.parameters)}); effect: the largest tool translation (µm) and rotation (µrad) "
+          f"each causes at its tolerance, over {effects.poses} poses {'of the workspace' if machine.workspace else 'within the joint limits'}")
+    print(f"  {'#':>3}  {'name':<24} {'joint.component':<28} {'tolerance':>12} {'effect µm':>10} {'µrad':>8}  nc  pref  meaning")
     components = {term.parameter: f"{term.joint}.{term.component}" for term in machine.error_terms}
     for i, p in enumerate(machine.parameters):
         value, unit = display_value(p.tolerance, p.kind)
-        print(f"  {p.index:>3}  {p.name:<24} {components[i]:<28} {value:>8.4g} {unit:<3}  {'x' if p.nc else ' ':>2}  "
-              f"{'x' if p.preferred else ' ':>4}  {p.meaning}")
+        moved, turned = (_rounded(v * 1e6) for v in (effects.translation[i], effects.rotation[i]))
+        print(f"  {p.index:>3}  {p.name:<24} {components[i]:<28} {value:>8.4g} {unit:<3} {moved:>10.3g} "
+              f"{turned:>8.3g}  {'x' if p.nc else ' ':>2}  {'x' if p.preferred else ' ':>4}  {p.meaning}")
     return 0
+
+
+def _rounded(value: float) -> float:
+    """0 for a value below 1e-6 (µm or µrad): rounding noise of an effect that is exactly zero."""
+    return value if abs(value) >= 1e-6 else 0.0
