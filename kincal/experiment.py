@@ -17,8 +17,7 @@ from kincal.instrument import Instrument, Setup
 from kincal.machine_description import Machine, load_machine, load_yaml
 from kincal.parameters import Parameter
 from kincal.plugin_manager import Registry, default_registry
-from kincal.units import parse_quantity
-from kincal.yaml_block import BlockReader, key_path
+from kincal.yaml_block import BlockReader
 
 TOP_KEYS = ("kincal_experiment", "machine", "description", "instruments", "eij", "pruning", "preferred", "solver", "simulation")
 INSTRUMENT_KEYS = ("label", "type", "options", "errors", "setups")
@@ -106,11 +105,8 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
     registry = registry or default_registry()
     where = str(path)
     top = BlockReader(load_yaml(path), where, TOP_KEYS)
-    if top.whole("kincal_experiment", 1) != 1:
-        raise ConfigError("unsupported schema version; accepted: 1", key_path(where, "kincal_experiment"))
-    machine_value = top.get("machine", None)
-    if not isinstance(machine_value, str):
-        raise ConfigError(f"expected a machine name or file, got {machine_value!r}", key_path(where, "machine"))
+    top.version("kincal_experiment")
+    machine_value = top.name("machine")
     relative = path.parent / machine_value
     machine_path = relative if relative.is_file() else resolve_machine(machine_value, registry.machine_dirs)
     machine = load_machine(machine_path, registry.bases)
@@ -118,12 +114,8 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
     setups: list[SetupEntry] = []
     instrument_parameters: list[Parameter] = []
     next_index = max((p.index for p in machine.parameters), default=0) + 1
-    entries = top.get("instruments", None)
-    if not isinstance(entries, list) or not entries:
-        raise ConfigError("expected a non-empty list of instruments", key_path(where, "instruments"))
     labels: set[str] = set()
-    for i, raw in enumerate(entries):
-        key = key_path(where, f"instruments[{i}]")
+    for key, raw in top.entries("instruments", required=True):
         entry = BlockReader(raw, key, INSTRUMENT_KEYS)
         label = entry.label()
         if label in labels:
@@ -134,14 +126,11 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
         options = entry.get("options", {}) or {}
         instrument = instrument_class(options, f"{key}.options")
         sharing = entry.choice("errors", ("shared", "per_setup"), "shared")
-        raw_setups = entry.get("setups", None)
-        if not isinstance(raw_setups, list) or not raw_setups:
-            raise ConfigError("expected a non-empty list of set-ups", f"{key}.setups")
+        raw_setups = entry.entries("setups", required=True)
         if sharing == "shared":
             next_index = _add_instrument_errors(instrument, label, next_index, instrument_parameters)
         setup_labels: set[str] = set()
-        for j, raw_setup in enumerate(raw_setups):
-            setup_key = f"{key}.setups[{j}]"
+        for setup_key, raw_setup in raw_setups:
             if not isinstance(raw_setup, dict):
                 raise ConfigError(f"expected a mapping, got {raw_setup!r}", setup_key)
             block = dict(raw_setup)
@@ -167,18 +156,11 @@ def load_experiment(path: str | Path, registry: Registry | None = None) -> Exper
             values["control_poses"] = eij.whole("control_poses", 1, 100)
     if top.has("pruning"):
         pruning = top.mapping("pruning", PRUNING_KEYS)
-        values["observability_ratio"] = _fraction(pruning, "observability_ratio", 0.01)
-        values["correlation_tolerance"] = _fraction(pruning, "correlation_tolerance", 1e-3)
+        values["observability_ratio"] = pruning.number("observability_ratio", 0.01, above=0, below=1)
+        values["correlation_tolerance"] = pruning.number("correlation_tolerance", 1e-3, above=0, below=1)
         values["scale_by_tolerance"] = pruning.boolean("scale_by_tolerance", False)
     all_parameters = [*machine.parameters, *instrument_parameters]
-    names = [p.name for p in all_parameters]
-    preferred = top.get("preferred", [])
-    if not isinstance(preferred, list) or not all(isinstance(n, str) for n in preferred):
-        raise ConfigError(f"expected a list of error-source names, got {preferred!r}", key_path(where, "preferred"))
-    for k, name in enumerate(preferred):
-        if name not in names:
-            raise UnknownNameError("error source", name, names, key_path(where, f"preferred[{k}]"))
-    values["preferred"] = tuple(preferred)
+    values["preferred"] = top.names("preferred", (), available=[p.name for p in all_parameters], kind="error source")
     if top.has("solver"):
         solver = top.mapping("solver", SOLVER_KEYS)
         values["solver"] = solver.choice("method", SOLVER_METHODS, "nonlinear")
@@ -204,23 +186,14 @@ def _add_instrument_errors(instrument: Instrument, label: str, next_index: int, 
     return next_index
 
 
-def _fraction(reader: BlockReader, key: str, default: float) -> float:
-    value = reader.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < value < 1.0:
-        raise ConfigError(f"expected a number between 0 and 1, got {value!r}", key_path(reader.where, key))
-    return float(value)
-
-
 def _simulation(reader: BlockReader, parameters: list[Parameter]) -> dict[str, Any]:
     by_name = {p.name: p for p in parameters}
     true_errors: dict[str, float] = {}
-    raw = reader.get("true_errors", {}) or {}
-    if not isinstance(raw, dict):
-        raise ConfigError(f"expected a mapping of error-source names to values, got {raw!r}", f"{reader.where}.true_errors")
-    for name, value in raw.items():
+    errors = reader.mapping("true_errors", None, {})
+    for name in errors.block:
         if name not in by_name:
-            raise UnknownNameError("error source", str(name), list(by_name), f"{reader.where}.true_errors")
-        true_errors[name] = parse_quantity(value, by_name[name].kind, f"{reader.where}.true_errors.{name}")
+            raise UnknownNameError("error source", str(name), list(by_name), errors.where)
+        true_errors[name] = errors.quantity(name, by_name[name].kind)
     noise = reader.get("noise", "none")
     if isinstance(noise, bool) or not (noise in ("none", "datasheet") or (isinstance(noise, (int, float)) and noise >= 0)):
         raise ConfigError(f"expected none, datasheet, or a factor >= 0 of the datasheet noise, got {noise!r}", f"{reader.where}.noise")

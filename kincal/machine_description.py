@@ -21,8 +21,8 @@ import yaml
 from kincal.basis import ErrorFunctionBasis
 from kincal.errors import ConfigError, MachineDefinitionError, UnknownNameError
 from kincal.parameters import COMPONENTS, ROTATIONS, TRANSLATIONS, Parameter, component_kind
-from kincal.units import check_plausible_tolerance, parse_quantity
-from kincal.yaml_block import key_path
+from kincal.units import check_plausible_tolerance
+from kincal.yaml_block import BlockReader, key_path
 
 TASK_COORDINATES = ("x", "y", "z", "rx", "ry", "rz")
 LOOP_TYPES = ("full", "position")
@@ -37,6 +37,8 @@ MACHINE_KEYS = (
 ES_KEYS = ("name", "index", "joint", "component", "tolerance", "nc", "preferred", "meaning")
 ES_SHORTHAND_KEYS = ("joint", "constrained", "tolerance", "prefix", "nc", "preferred", "meaning")
 EF_KEYS = ("name", "index", "joint", "component", "variable", "basis", "tolerance", "nc", "preferred", "meaning")
+LOOP_KEYS = ("name", "frames", "type")
+WORKSPACE_KEYS = ("center", "size")
 
 
 @dataclass(frozen=True)
@@ -246,44 +248,6 @@ def _chain_to(link: str, root: str, joint_of_child: Mapping[str, Joint]) -> list
 # ----------------------------------------------------------------------------------- YAML
 
 
-class _Reader:
-    """Typed access to a YAML mapping, with errors that name the file and the key path."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-
-    def where(self, key: str) -> str:
-        return key_path(str(self.path), key) if key else str(self.path)
-
-    def mapping(self, value: Any, key: str, allowed: tuple[str, ...]) -> dict[str, Any]:
-        if not isinstance(value, dict):
-            raise ConfigError(f"expected a mapping, got {type(value).__name__}", self.where(key))
-        unknown = [k for k in value if k not in allowed]
-        if unknown:
-            raise ConfigError(f"unknown key '{unknown[0]}'; accepted: {', '.join(allowed)}", self.where(f"{key}.{unknown[0]}" if key else unknown[0]))
-        return value
-
-    def string(self, value: Any, key: str) -> str:
-        if not isinstance(value, str) or not value:
-            raise ConfigError(f"expected a non-empty string, got {value!r}", self.where(key))
-        return value
-
-    def boolean(self, value: Any, key: str) -> bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"expected true or false, got {value!r}", self.where(key))
-        return value
-
-    def strings(self, value: Any, key: str) -> list[str]:
-        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise ConfigError(f"expected a list of names, got {value!r}", self.where(key))
-        return value
-
-    def vector(self, value: Any, key: str, size: int) -> np.ndarray:
-        if not isinstance(value, list) or len(value) != size:
-            raise ConfigError(f"expected a list of {size} numbers, got {value!r}", self.where(key))
-        return np.array([parse_quantity(v, "length", self.where(f"{key}[{i}]")) for i, v in enumerate(value)])
-
-
 def load_yaml(path: Path) -> Any:
     """Parse a YAML file; a syntax error becomes a one-line ``ConfigError`` with the line."""
     if not path.is_file():
@@ -315,92 +279,62 @@ def load_machine(path: str | Path, bases: Mapping[str, type[ErrorFunctionBasis]]
         from kincal.plugin_manager import default_registry
 
         bases = default_registry().bases
-    raw = load_yaml(path)
-    reader = _Reader(path)
-    data = reader.mapping(raw, "", MACHINE_KEYS)
-    for required in ("kincal_machine", "name", "urdf", "tool"):
-        if required not in data:
-            raise ConfigError(f"missing required key '{required}'", str(path))
-    if data["kincal_machine"] != 1:
-        raise ConfigError(f"unsupported schema version {data['kincal_machine']!r}; accepted: 1", reader.where("kincal_machine"))
-    urdf_path = (path.parent / reader.string(data["urdf"], "urdf")).resolve()
+    top = BlockReader(load_yaml(path), str(path), MACHINE_KEYS)
+    top.version("kincal_machine")
+    name = top.name("name")
+    urdf_path = (path.parent / top.name("urdf")).resolve()
     root, all_joints = read_urdf(urdf_path)
-    links = {root} | {j.child for j in all_joints.values()}
-
-    def link_name(value: Any, key: str) -> str:
-        name = reader.string(value, key)
-        if name not in links:
-            raise UnknownNameError("frame", name, sorted(links), reader.where(key))
-        return name
-
-    base = link_name(data.get("base", root), "base")
-    tool_link = link_name(data["tool"], "tool")
-    loops: list[Loop] = []
-    for i, block in enumerate(data.get("loops") or []):
-        key = f"loops[{i}]"
-        block = reader.mapping(block, key, ("name", "frames", "type"))
-        frames = reader.strings(block.get("frames"), f"{key}.frames")
-        if len(frames) != 2:
-            raise ConfigError(f"a loop names exactly two frames, got {len(frames)}", reader.where(f"{key}.frames"))
-        kind = block.get("type", "full")
-        if kind not in LOOP_TYPES:
-            raise ConfigError(f"unknown loop type {kind!r}; accepted: {', '.join(LOOP_TYPES)}", reader.where(f"{key}.type"))
-        loops.append(Loop(str(block.get("name", f"loop{i}")), link_name(frames[0], f"{key}.frames[0]"), link_name(frames[1], f"{key}.frames[1]"), kind))
+    frames = sorted({root} | {j.child for j in all_joints.values()})
+    base = top.name("base", root, available=frames, kind="frame")
+    tool_link = top.name("tool", available=frames, kind="frame")
+    loops = [_read_loop(BlockReader(raw, where, LOOP_KEYS), f"loop{i}", frames) for i, (where, raw) in enumerate(top.entries("loops"))]
 
     joint_of_child = {j.child: j for j in all_joints.values()}
     used = _used_joints(root, [base, tool_link, *(f for loop in loops for f in (loop.frame_a, loop.frame_b))], joint_of_child)
     _check_joint_types(used, urdf_path)
-    used_names = [j.name for j in used]
     moving = [j.name for j in used if j.type != "fixed"]
 
-    actuated = reader.strings(data.get("actuated", moving if not loops else []), "actuated")
-    for i, name in enumerate(actuated):
-        if name not in moving:
-            raise UnknownNameError("actuated joint", name, moving, reader.where(f"actuated[{i}]"))
-    task = reader.strings(data.get("task", list(TASK_COORDINATES[: min(6, len(actuated))])), "task")
-    for i, name in enumerate(task):
-        if name not in TASK_COORDINATES:
-            raise ConfigError(f"unknown task coordinate '{name}'; accepted: {', '.join(TASK_COORDINATES)}", reader.where(f"task[{i}]"))
+    actuated = top.names("actuated", () if loops else moving, available=moving, kind="actuated joint")
+    task = top.choices("task", TASK_COORDINATES, TASK_COORDINATES[: min(6, len(actuated))])
     if len(task) != len(actuated):
         raise MachineDefinitionError(
-            f"{len(task)} task coordinates but {len(actuated)} actuated joints; the NC needs one command per coordinate", reader.where("task")
+            f"{len(task)} task coordinates but {len(actuated)} actuated joints; the NC needs one command per coordinate",
+            key_path(top.where, "task"),
         )
-    workspace = None
-    if "workspace" in data:
-        block = reader.mapping(data["workspace"], "workspace", ("center", "size"))
-        center = reader.vector(block.get("center"), "workspace.center", len(task))
-        size = reader.vector(block.get("size"), "workspace.size", len(task))
-        if np.any(size < 0):
-            raise ConfigError("workspace sizes must be >= 0", reader.where("workspace.size"))
-        workspace = Workspace(center, size)
-    home = {}
-    for name, value in (reader.mapping(data.get("home", {}), "home", tuple(moving)) or {}).items():
-        kind = "length" if all_joints[name].type == "prismatic" else "angle"
-        home[name] = parse_quantity(value, kind, reader.where(f"home.{name}"))
-    for name in moving:
-        if name not in home:
-            home[name] = _default_home(all_joints[name])
-    condition = data.get("singularity_condition", 1e8)
-    if isinstance(condition, bool) or not isinstance(condition, (int, float)) or condition <= 1:
-        raise ConfigError(f"expected a number > 1, got {condition!r}", reader.where("singularity_condition"))
+    workspace = _read_workspace(top.mapping("workspace", WORKSPACE_KEYS), task) if top.has("workspace") else None
+    start = top.mapping("home", tuple(moving), {})
+    home = {joint: start.quantity(joint, _variable_kind(all_joints[joint]), _default_home(all_joints[joint])) for joint in moving}
+    condition = top.number("singularity_condition", 1e8, above=1)
 
-    parameters: list[Parameter] = []
-    terms: list[ErrorTerm] = []
-    for i, block in enumerate(data.get("error_sources") or []):
-        _read_error_source(reader, block, f"error_sources[{i}]", all_joints, used_names, actuated, parameters, terms)
-    for i, block in enumerate(data.get("error_functions") or []):
-        _read_error_function(reader, block, f"error_functions[{i}]", all_joints, used_names, moving, bases, parameters, terms)
-    _check_unique(parameters, reader)
-    description = data.get("description", "")
-    nc_model = data.get("nc_model") or {}
-    if not isinstance(nc_model, dict):
-        raise ConfigError("expected a mapping", reader.where("nc_model"))
+    sources = _ErrorSources(all_joints, [j.name for j in used], actuated, bases)
+    for where, raw in top.entries("error_sources"):
+        sources.read_source(where, raw)
+    for where, raw in top.entries("error_functions"):
+        sources.read_function(where, raw)
+    sources.check_unique(key_path(top.where, "error_sources"))
     return Machine(
-        name=reader.string(data["name"], "name"), source=path, urdf_path=urdf_path, root=root, base=base, tool=tool_link,
-        joints=tuple(used), actuated=tuple(actuated), task=tuple(task), loops=tuple(loops), workspace=workspace,
-        home=home, parameters=tuple(parameters), error_terms=tuple(terms), singularity_condition=float(condition),
-        description=str(description), nc_model=nc_model,
+        name=name, source=path, urdf_path=urdf_path, root=root, base=base, tool=tool_link,
+        joints=tuple(used), actuated=actuated, task=task, loops=tuple(loops), workspace=workspace,
+        home=home, parameters=tuple(sources.parameters), error_terms=tuple(sources.terms), singularity_condition=condition,
+        description=str(top.get("description", "")), nc_model=top.mapping("nc_model", None, {}).block,
     )
+
+
+def _read_loop(loop: BlockReader, default_name: str, frames: list[str]) -> Loop:
+    """A ``loops`` entry: two URDF links that must coincide (``full``) or share their origin (``position``)."""
+    pair = loop.names("frames", available=frames, kind="frame")
+    if len(pair) != 2:
+        raise ConfigError(f"a loop names exactly two frames, got {len(pair)}", key_path(loop.where, "frames"))
+    return Loop(str(loop.get("name", default_name)), pair[0], pair[1], loop.choice("type", LOOP_TYPES, "full"))
+
+
+def _read_workspace(box: BlockReader, task: tuple[str, ...]) -> Workspace:
+    """The ``workspace`` block: ``center`` and ``size``, one value per task coordinate each (m, as the format says)."""
+    kinds = ("length",) * len(task)
+    workspace = Workspace(np.array(box.vector("center", kinds)), np.array(box.vector("size", kinds)))
+    if np.any(workspace.size < 0):
+        raise ConfigError("workspace sizes must be >= 0", key_path(box.where, "size"))
+    return workspace
 
 
 def _used_joints(root: str, frames: list[str], joint_of_child: Mapping[str, Joint]) -> list[Joint]:
@@ -420,63 +354,35 @@ def _check_joint_types(joints: list[Joint], urdf_path: Path) -> None:
             )
 
 
+def _variable_kind(joint: Joint) -> str:
+    """What the joint variable is: a ``length`` for a prismatic joint, an ``angle`` otherwise."""
+    return "length" if joint.type == "prismatic" else "angle"
+
+
 def _default_home(joint: Joint) -> float:
     if joint.limits is None or joint.limits[0] <= 0.0 <= joint.limits[1]:
         return 0.0
     return 0.5 * (joint.limits[0] + joint.limits[1])
 
 
-def _joint_name(reader: _Reader, value: Any, key: str, all_joints: Mapping[str, Joint], used: list[str]) -> str:
-    name = reader.string(value, key)
-    if name not in all_joints:
-        raise UnknownNameError("joint", name, list(all_joints), reader.where(key))
-    if name not in used:
-        raise MachineDefinitionError(f"joint '{name}' is not on a path from the root to the base, tool or loop frames", reader.where(key))
-    return name
+def _tolerance(reader: BlockReader, key: str, kind: str) -> float:
+    """A tolerance (``70 um``, ``0.02 deg``): a quantity of ``kind``, positive and of plausible size."""
+    tolerance = reader.quantity(key, kind)
+    check_plausible_tolerance(tolerance, kind, key_path(reader.where, key))
+    return tolerance
 
 
-def _tolerance(reader: _Reader, value: Any, kind: str, key: str) -> float:
-    tol = parse_quantity(value, kind, reader.where(key))
-    check_plausible_tolerance(tol, kind, reader.where(key))
-    return tol
+def _component(entry: BlockReader, joint: Joint) -> str:
+    """The ``component`` of ``joint``'s origin frame that an ES or EF displaces."""
+    component = entry.choice("component", COMPONENTS)
+    if component == "offset" and joint.type == "fixed":
+        raise ConfigError(f"joint '{joint.name}' is fixed and has no offset", key_path(entry.where, "component"))
+    return component
 
 
-def _next_index(parameters: list[Parameter]) -> int:
-    return max((p.index for p in parameters), default=0) + 1
-
-
-def _read_error_source(
-    reader: _Reader, block: Any, key: str, all_joints: Mapping[str, Joint], used: list[str], actuated: list[str],
-    parameters: list[Parameter], terms: list[ErrorTerm],
-) -> None:
-    if isinstance(block, dict) and "constrained" in block:
-        _read_shorthand(reader, block, key, all_joints, used, actuated, parameters, terms)
-        return
-    block = reader.mapping(block, key, ES_KEYS)
-    for required in ("name", "joint", "component", "tolerance"):
-        if required not in block:
-            raise ConfigError(f"missing required key '{required}'", reader.where(key))
-    joint = all_joints[_joint_name(reader, block["joint"], f"{key}.joint", all_joints, used)]
-    component = _component(reader, block["component"], f"{key}.component", joint)
-    kind = component_kind(component, joint.type)
-    index = block.get("index", _next_index(parameters))
-    if isinstance(index, bool) or not isinstance(index, int) or index < 1:
-        raise ConfigError(f"expected a whole number >= 1, got {index!r}", reader.where(f"{key}.index"))
-    parameters.append(Parameter(
-        name=reader.string(block["name"], f"{key}.name"), index=index, kind=kind,
-        tolerance=_tolerance(reader, block["tolerance"], kind, f"{key}.tolerance"),
-        preferred=reader.boolean(block.get("preferred", False), f"{key}.preferred"),
-        nc=reader.boolean(block.get("nc", False), f"{key}.nc"), meaning=str(block.get("meaning", "")),
-    ))
-    terms.append(ErrorTerm(len(parameters) - 1, joint.name, component))
-
-
-def _component(reader: _Reader, value: Any, key: str, joint: Joint) -> str:
-    if value not in COMPONENTS:
-        raise ConfigError(f"unknown component {value!r}; accepted: {', '.join(COMPONENTS)}", reader.where(key))
-    if value == "offset" and joint.type == "fixed":
-        raise ConfigError(f"joint '{joint.name}' is fixed and has no offset", reader.where(key))
-    return value
+def _flags(entry: BlockReader) -> dict[str, Any]:
+    """The ``preferred``, ``nc`` and ``meaning`` keys, as ``Parameter`` fields."""
+    return {"preferred": entry.boolean("preferred", False), "nc": entry.boolean("nc", False), "meaning": str(entry.get("meaning", ""))}
 
 
 def constrained_components(joint: Joint, actuated: bool) -> list[str]:
@@ -502,79 +408,115 @@ def constrained_components(joint: Joint, actuated: bool) -> list[str]:
     return components + (["offset"] if actuated else [])
 
 
-def _read_shorthand(
-    reader: _Reader, block: dict[str, Any], key: str, all_joints: Mapping[str, Joint], used: list[str], actuated: list[str],
-    parameters: list[Parameter], terms: list[ErrorTerm],
-) -> None:
-    block = reader.mapping(block, key, ES_SHORTHAND_KEYS)
-    if not reader.boolean(block["constrained"], f"{key}.constrained"):
-        raise ConfigError("'constrained: false' generates nothing; list the error sources explicitly", reader.where(f"{key}.constrained"))
-    joint = all_joints[_joint_name(reader, block.get("joint"), f"{key}.joint", all_joints, used)]
-    tolerances = reader.mapping(block.get("tolerance"), f"{key}.tolerance", ("translation", "rotation", "offset"))
-    prefix = reader.string(block.get("prefix", joint.name), f"{key}.prefix")
-    try:
-        components = constrained_components(joint, joint.name in actuated)
-    except MachineDefinitionError as exc:
-        raise MachineDefinitionError(exc.message, reader.where(f"{key}.joint")) from exc
-    for component in components:
+@dataclass
+class _ErrorSources:
+    """Reads ``error_sources`` and ``error_functions`` entries into parameters and error terms, in order.
+
+    Attributes:
+        joints: every URDF joint, by name.
+        used: the joints on a path from the root to the base, tool or loop frames.
+        actuated: the joints the NC drives.
+        bases: the error-function bases, by name.
+        parameters: the parameters read so far.
+        terms: how each of them enters the kinematics.
+    """
+
+    joints: Mapping[str, Joint]
+    used: list[str]
+    actuated: tuple[str, ...]
+    bases: Mapping[str, type[ErrorFunctionBasis]]
+    parameters: list[Parameter] = field(default_factory=list)
+    terms: list[ErrorTerm] = field(default_factory=list)
+
+    @property
+    def moving(self) -> list[str]:
+        """The used joints that have a variable."""
+        return [name for name in self.used if self.joints[name].type != "fixed"]
+
+    def read_source(self, where: str, raw: object) -> None:
+        """An ``error_sources`` entry: one ES, or the ``constrained`` shorthand for a joint's."""
+        if isinstance(raw, dict) and "constrained" in raw:
+            self._shorthand(BlockReader(raw, where, ES_SHORTHAND_KEYS))
+            return
+        es = BlockReader(raw, where, ES_KEYS)
+        name = es.name("name")
+        joint = self._joint(es)
+        component = _component(es, joint)
         kind = component_kind(component, joint.type)
-        group = "offset" if component == "offset" else ("translation" if component in TRANSLATIONS else "rotation")
-        if group not in tolerances:
-            raise ConfigError(f"missing tolerance for the {group} components", reader.where(f"{key}.tolerance"))
-        parameters.append(Parameter(
-            name=f"{prefix}_{component}", index=_next_index(parameters), kind=kind,
-            tolerance=_tolerance(reader, tolerances[group], kind, f"{key}.tolerance.{group}"),
-            preferred=reader.boolean(block.get("preferred", False), f"{key}.preferred"),
-            nc=reader.boolean(block.get("nc", False), f"{key}.nc"), meaning=str(block.get("meaning", "")),
-        ))
-        terms.append(ErrorTerm(len(parameters) - 1, joint.name, component))
+        index = es.whole("index", 1, self._next_index())
+        self._add(Parameter(name, index, kind, _tolerance(es, "tolerance", kind), **_flags(es)), joint.name, component)
 
+    def _shorthand(self, es: BlockReader) -> None:
+        """``constrained: true``: one ES per component the joint constrains (:func:`constrained_components`)."""
+        if not es.boolean("constrained"):
+            raise ConfigError("'constrained: false' generates nothing; list the error sources explicitly", key_path(es.where, "constrained"))
+        joint = self._joint(es)
+        tolerances = es.mapping("tolerance", ("translation", "rotation", "offset"))
+        prefix = es.name("prefix", joint.name)
+        try:
+            components = constrained_components(joint, joint.name in self.actuated)
+        except MachineDefinitionError as exc:
+            raise MachineDefinitionError(exc.message, key_path(es.where, "joint")) from exc
+        flags = _flags(es)
+        for component in components:
+            kind = component_kind(component, joint.type)
+            group = "offset" if component == "offset" else ("translation" if component in TRANSLATIONS else "rotation")
+            if not tolerances.has(group):
+                raise ConfigError(f"missing tolerance for the {group} components", tolerances.where)
+            parameter = Parameter(f"{prefix}_{component}", self._next_index(), kind, _tolerance(tolerances, group, kind), **flags)
+            self._add(parameter, joint.name, component)
 
-def _read_error_function(
-    reader: _Reader, block: Any, key: str, all_joints: Mapping[str, Joint], used: list[str], moving: list[str],
-    bases: Mapping[str, type[ErrorFunctionBasis]], parameters: list[Parameter], terms: list[ErrorTerm],
-) -> None:
-    if not isinstance(block, dict):
-        raise ConfigError(f"expected a mapping, got {type(block).__name__}", reader.where(key))
-    basis_name = block.get("basis")
-    if basis_name not in bases:
-        raise UnknownNameError("error-function basis", str(basis_name), sorted(bases), reader.where(f"{key}.basis"))
-    basis_class = bases[basis_name]
-    block = reader.mapping(block, key, EF_KEYS + tuple(basis_class.options))
-    for required in ("name", "joint", "component", "tolerance"):
-        if required not in block:
-            raise ConfigError(f"missing required key '{required}'", reader.where(key))
-    joint = all_joints[_joint_name(reader, block["joint"], f"{key}.joint", all_joints, used)]
-    component = _component(reader, block["component"], f"{key}.component", joint)
-    variable = reader.string(block.get("variable", joint.name), f"{key}.variable")
-    if variable not in moving:
-        raise UnknownNameError("joint variable", variable, moving, reader.where(f"{key}.variable"))
-    limits = all_joints[variable].limits
-    half_range = 0.5 * (limits[1] - limits[0]) if limits is not None else math.pi
-    options = {k: v for k, v in block.items() if k in basis_class.options}
-    basis = basis_class(options, reader.where(key), half_range)
-    kind = component_kind(component, joint.type)
-    tolerance = _tolerance(reader, block["tolerance"], kind, f"{key}.tolerance")
-    name = reader.string(block["name"], f"{key}.name")
-    for term, suffix in enumerate(basis.suffixes()):
-        parameters.append(Parameter(
-            name=f"{name}_{suffix}", index=_next_index(parameters), kind=kind, tolerance=tolerance * basis.coefficient_scale(term),
-            preferred=reader.boolean(block.get("preferred", False), f"{key}.preferred"),
-            nc=reader.boolean(block.get("nc", False), f"{key}.nc"), meaning=str(block.get("meaning", "")),
-        ))
-        terms.append(ErrorTerm(len(parameters) - 1, joint.name, component, variable, basis, term))
+    def read_function(self, where: str, raw: object) -> None:
+        """An ``error_functions`` entry: one parameter per term of its basis (its keys are those of the basis too)."""
+        # the accepted keys depend on the basis, so it is read before the keys are checked
+        basis_name = BlockReader(raw, where, None).name("basis", available=sorted(self.bases), kind="error-function basis")
+        basis_class = self.bases[basis_name]
+        ef = BlockReader(raw, where, EF_KEYS + tuple(basis_class.options))
+        joint = self._joint(ef)
+        component = _component(ef, joint)
+        variable = ef.name("variable", joint.name, available=self.moving, kind="joint variable")
+        limits = self.joints[variable].limits
+        half_range = 0.5 * (limits[1] - limits[0]) if limits is not None else math.pi
+        basis = basis_class({k: v for k, v in ef.block.items() if k in basis_class.options}, where, half_range)
+        kind = component_kind(component, joint.type)
+        tolerance = _tolerance(ef, "tolerance", kind)
+        name = ef.name("name")
+        flags = _flags(ef)
+        for term, suffix in enumerate(basis.suffixes()):
+            parameter = Parameter(f"{name}_{suffix}", self._next_index(), kind, tolerance * basis.coefficient_scale(term), **flags)
+            self._add(parameter, joint.name, component, variable, basis, term)
 
+    def check_unique(self, where: str) -> None:
+        """Every parameter name and index is used once."""
+        names: set[str] = set()
+        indexes: set[int] = set()
+        for p in self.parameters:
+            if p.name in names:
+                raise ConfigError(f"error source name '{p.name}' is used twice", where)
+            if p.index in indexes:
+                raise ConfigError(f"error source index {p.index} is used twice (at '{p.name}')", where)
+            names.add(p.name)
+            indexes.add(p.index)
 
-def _check_unique(parameters: list[Parameter], reader: _Reader) -> None:
-    names: set[str] = set()
-    indexes: set[int] = set()
-    for p in parameters:
-        if p.name in names:
-            raise ConfigError(f"error source name '{p.name}' is used twice", reader.where("error_sources"))
-        if p.index in indexes:
-            raise ConfigError(f"error source index {p.index} is used twice (at '{p.name}')", reader.where("error_sources"))
-        names.add(p.name)
-        indexes.add(p.index)
+    def _joint(self, entry: BlockReader) -> Joint:
+        """The ``joint`` an entry names: a URDF joint on a path from the root to the base, tool or loop frames."""
+        name = entry.name("joint", available=list(self.joints), kind="joint")
+        if name not in self.used:
+            raise MachineDefinitionError(
+                f"joint '{name}' is not on a path from the root to the base, tool or loop frames", key_path(entry.where, "joint")
+            )
+        return self.joints[name]
+
+    def _next_index(self) -> int:
+        return max((p.index for p in self.parameters), default=0) + 1
+
+    def _add(
+        self, parameter: Parameter, joint: str, component: str, variable: str | None = None,
+        basis: ErrorFunctionBasis | None = None, term: int = 0,
+    ) -> None:
+        """Append ``parameter`` and how it enters the kinematics (see :class:`ErrorTerm`)."""
+        self.parameters.append(parameter)
+        self.terms.append(ErrorTerm(len(self.parameters) - 1, joint, component, variable, basis, term))
 
 
 def _machine_from_urdf(path: Path, tool: str | None) -> Machine:

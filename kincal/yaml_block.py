@@ -7,8 +7,9 @@ mistakes with :func:`key_path`, so every message names the file and the key the 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
-from kincal.errors import ConfigError, UnitError
+from kincal.errors import ConfigError, UnitError, UnknownNameError
 from kincal.units import SI_UNIT, parse_quantity
 
 _REQUIRED = object()
@@ -28,17 +29,18 @@ class BlockReader:
     Args:
         block: the mapping.
         where: file and key path of the mapping.
-        accepted: the keys it may have.
+        accepted: the keys it may have; ``None``: any (the caller checks them).
 
     Raises:
         ConfigError: not a mapping, or a key that is not accepted.
     """
 
-    def __init__(self, block: object, where: str, accepted: tuple[str, ...]) -> None:
+    def __init__(self, block: object, where: str, accepted: tuple[str, ...] | None) -> None:
         if not isinstance(block, dict):
-            raise ConfigError(f"expected a mapping with keys {', '.join(accepted) or '(none)'}, got {block!r}", where)
+            keys = "" if accepted is None else f" with keys {', '.join(accepted) or '(none)'}"
+            raise ConfigError(f"expected a mapping{keys}, got {block!r}", where)
         for key in block:
-            if key not in accepted:
+            if accepted is not None and key not in accepted:
                 raise ConfigError(f"unknown key '{key}'; accepted: {', '.join(accepted) or '(none)'}", key_path(where, key))
         self.block = block
         self.where = where
@@ -55,12 +57,55 @@ class BlockReader:
             raise ConfigError(f"missing required key '{key}'", key_path(self.where, key))
         return default
 
+    def version(self, key: str, supported: int = 1) -> int:
+        """The required schema version ``key``; ``supported`` is the only one accepted."""
+        value = self.get(key)
+        if isinstance(value, bool) or value != supported:
+            raise ConfigError(f"unsupported schema version {value!r}; accepted: {supported}", key_path(self.where, key))
+        return supported
+
     def label(self) -> str:
         """The required ``label``: a non-empty name without spaces or commas."""
         value = self.get("label", _REQUIRED)
         if not isinstance(value, str) or not value or any(c in value for c in " ,\t\n"):
             raise ConfigError(f"'label' must be a non-empty name without spaces or commas, got {value!r}", key_path(self.where, "label"))
         return value
+
+    def name(self, key: str, default: object = _REQUIRED, available: Sequence[str] | None = None, kind: str = "name") -> str:
+        """A non-empty string; with ``available``, one of them (else an ``UnknownNameError`` for a ``kind``)."""
+        value = self.get(key, default)
+        where = key_path(self.where, key)
+        if not isinstance(value, str) or not value:
+            raise ConfigError(f"expected a non-empty string, got {value!r}", where)
+        return _known(value, available, kind, where)
+
+    def names(self, key: str, default: object = _REQUIRED, available: Sequence[str] | None = None, kind: str = "name") -> tuple[str, ...]:
+        """A list of strings; with ``available``, each one of them (else an ``UnknownNameError`` for a ``kind``)."""
+        value = self.get(key, default)
+        where = key_path(self.where, key)
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise ConfigError(f"expected a list of names, got {value!r}", where)
+        return tuple(_known(v, available, kind, f"{where}[{i}]") for i, v in enumerate(value))
+
+    def number(self, key: str, default: object = _REQUIRED, above: float | None = None, below: float | None = None) -> float:
+        """A bare number, strictly greater than ``above`` and less than ``below`` when they are given."""
+        value = self.get(key, default)
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or (above is not None and not value > above)
+            or (below is not None and not value < below)
+        ):
+            if above is not None and below is not None:
+                bounds = f" between {above:g} and {below:g}"
+            elif above is not None:
+                bounds = f" > {above:g}"
+            elif below is not None:
+                bounds = f" < {below:g}"
+            else:
+                bounds = ""
+            raise ConfigError(f"expected a number{bounds}, got {value!r}", key_path(self.where, key))
+        return float(value)
 
     def quantity(self, key: str, kind: str, default: object = _REQUIRED, minimum: float | None = None) -> float:
         """A quantity in SI (``"150 mm"`` or a bare SI number), optionally bounded below."""
@@ -140,10 +185,12 @@ class BlockReader:
 
     def choice(self, key: str, choices: tuple[str, ...], default: object = _REQUIRED) -> str:
         """One of ``choices``."""
-        value = self.get(key, default)
-        if value not in choices:
-            raise ConfigError(f"expected one of {', '.join(choices)}, got {value!r}", key_path(self.where, key))
-        return str(value)
+        return _one_of(self.get(key, default), choices, key_path(self.where, key))
+
+    def choices(self, key: str, choices: tuple[str, ...], default: object = _REQUIRED) -> tuple[str, ...]:
+        """A list of values, each one of ``choices``."""
+        where = key_path(self.where, key)
+        return tuple(_one_of(value, choices, f"{where}[{i}]") for i, value in enumerate(self.names(key, default)))
 
     def boolean(self, key: str, default: object = _REQUIRED) -> bool:
         """``true`` or ``false``."""
@@ -152,6 +199,31 @@ class BlockReader:
             raise ConfigError(f"expected true or false, got {value!r}", key_path(self.where, key))
         return value
 
-    def mapping(self, key: str, accepted: tuple[str, ...]) -> BlockReader:
-        """A nested mapping with the ``accepted`` keys, as a reader of its own."""
-        return BlockReader(self.get(key, _REQUIRED), key_path(self.where, key), accepted)
+    def mapping(self, key: str, accepted: tuple[str, ...] | None, default: object = _REQUIRED) -> BlockReader:
+        """A nested mapping with the ``accepted`` keys (``None``: any), as a reader of its own; absent or null: ``default``."""
+        value = self.get(key, default)
+        return BlockReader(default if value is None and default is not _REQUIRED else value, key_path(self.where, key), accepted)
+
+    def entries(self, key: str, required: bool = False) -> list[tuple[str, object]]:
+        """The items of the list ``key``, each with its key path ``key[i]``; absent or null: none, unless ``required``."""
+        value = self.get(key, _REQUIRED if required else None)
+        where = key_path(self.where, key)
+        if value is None and not required:
+            return []
+        if not isinstance(value, list) or (required and not value):
+            raise ConfigError(f"expected a {'non-empty ' if required else ''}list of {key}, got {value!r}", where)
+        return [(f"{where}[{i}]", item) for i, item in enumerate(value)]
+
+
+def _known(name: str, available: Sequence[str] | None, kind: str, where: str) -> str:
+    """``name``, if it is one of ``available`` (or that is ``None``); an ``UnknownNameError`` for a ``kind`` otherwise."""
+    if available is not None and name not in available:
+        raise UnknownNameError(kind, name, list(available), where)
+    return name
+
+
+def _one_of(value: object, choices: tuple[str, ...], where: str) -> str:
+    """``value``, if it is one of ``choices``; a ``ConfigError`` listing them otherwise."""
+    if value not in choices:
+        raise ConfigError(f"expected one of {', '.join(choices)}, got {value!r}", where)
+    return str(value)

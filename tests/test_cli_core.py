@@ -50,7 +50,7 @@ def test_show_tsai_pkm(capsys):
     assert re.search(r"^  right +right_end == platform_right +\(full\)$", out, re.M)
     assert re.search(r"^  back +back_end == platform_back +\(full\)$", out, re.M)
     assert "error sources (36)" in out
-    table = out.split("error sources (36)\n", 1)[1].splitlines()[1:]
+    table = out.split("error sources (36)", 1)[1].splitlines()[2:]
     assert [int(row.split()[0]) for row in table] == list(range(1, 37))
     three = next(row for row in table if row.split()[1] == "left_ground_axial")
     assert re.search(r"left_j1\.tx +70 µm", three) and "paper ES 3" in three

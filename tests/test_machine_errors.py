@@ -89,7 +89,7 @@ YAML_CASES = [
     ("loop with a missing frame", lambda d: d["loops"][0].update(frames=["right_end", "nowhere"]), UnknownNameError,
      "loops[0].frames[1]", r"unknown frame 'nowhere'; available: "),
     ("unknown loop type", lambda d: d["loops"][1].update(type="spherical"), ConfigError, "loops[1].type",
-     r"unknown loop type 'spherical'; accepted: full, position"),
+     r"expected one of full, position, got 'spherical'$"),
     ("unknown actuated joint", lambda d: d.update(actuated=["left_q", "right_q", "back_qq"]), UnknownNameError, "actuated[2]",
      r"unknown actuated joint 'back_qq'; available: left_j1, .*back_q, "),
     # without the back loop the back strut is on no path from the root: back_q is not a joint of the machine
@@ -98,7 +98,7 @@ YAML_CASES = [
     ("task shorter than actuated", lambda d: d.update(task=["x", "y"]), MachineDefinitionError, "task",
      r"2 task coordinates but 3 actuated joints; the NC needs one command per coordinate"),
     ("unknown task coordinate", lambda d: d.update(task=["x", "y", "w"]), ConfigError, "task[2]",
-     r"unknown task coordinate 'w'; accepted: x, y, z, rx, ry, rz"),
+     r"expected one of x, y, z, rx, ry, rz, got 'w'$"),
     ("ef on a missing joint",
      lambda d: d.update(error_functions=[{"name": "screw", "joint": "nope_q", "component": "offset", "basis": "polynomial",
                                           "degree": 1, "tolerance": "40 um"}]),
@@ -122,13 +122,13 @@ YAML_CASES = [
     ("duplicate es index", lambda d: d["error_sources"][1].update(index=1), ConfigError, "error_sources",
      r"error source index 1 is used twice \(at 'left_ground_z'\)$"),
     ("unknown es component", lambda d: d["error_sources"][0].update(component="tw"), ConfigError, "error_sources[0].component",
-     r"unknown component 'tw'; accepted: tx, ty, tz, rx, ry, rz, offset"),
-    ("es missing its tolerance", lambda d: d["error_sources"][0].pop("tolerance"), ConfigError, "error_sources[0]",
-     r"missing required key 'tolerance'"),
+     r"expected one of tx, ty, tz, rx, ry, rz, offset, got 'tw'$"),
+    ("es missing its tolerance", lambda d: d["error_sources"][0].pop("tolerance"), ConfigError, "error_sources[0].tolerance",
+     r"missing required key 'tolerance'$"),
     ("unknown home joint", lambda d: d["home"].update(left_qq=0.9), ConfigError, "home.left_qq",
      r"unknown key 'left_qq'; accepted: left_j1, "),
     ("workspace of the wrong size", lambda d: d["workspace"].update(center=[0.0, -0.9]), ConfigError, "workspace.center",
-     r"expected a list of 3 numbers, got \[0.0, -0.9\]"),
+     r"expected a list of 3 quantities \(length, length, length\), got \[0.0, -0.9\]$"),
     ("singularity threshold not a number", lambda d: d.update(singularity_condition="high"), ConfigError, "singularity_condition",
      r"expected a number > 1, got 'high'"),
 ]
@@ -142,7 +142,7 @@ def test_bad_yaml_names_the_file_and_the_key(write, change, kind, key, message):
 
 def test_missing_required_key(write):
     path = write(_drop("tool"))
-    raises(ConfigError, "^" + re.escape(f"{path}: missing required key 'tool'") + "$", load_machine, path)
+    raises(ConfigError, "^" + re.escape(f"{path}: tool: missing required key 'tool'") + "$", load_machine, path)
 
 
 def test_unsupported_schema_version(write):
