@@ -325,10 +325,23 @@ def _qualified(cls: object) -> str:
     return f"{getattr(cls, '__module__', '?')}.{getattr(cls, '__qualname__', repr(cls))}"
 
 
+def _unimplemented(cls: type, base: type, methods: tuple[str, ...]) -> list[str]:
+    """``it does not implement ...`` for the ``methods`` of ``base`` that ``cls`` leaves abstract."""
+    missing = [m for m in methods if getattr(cls, m) is getattr(base, m)]
+    return [f"it does not implement {', '.join(missing)}"] if missing else []
+
+
+def _not_a_subclass(cls: object, base: type) -> list[str]:
+    """``it is not a subclass of ...`` unless ``cls`` is a proper subclass of ``base``."""
+    if isinstance(cls, type) and issubclass(cls, base) and cls is not base:
+        return []
+    return [f"it is not a subclass of {base.__module__}.{base.__qualname__}"]
+
+
 def _instrument_problems(cls: object) -> list[str]:
     """What ``cls`` lacks to be an instrument (empty if nothing)."""
-    if not (isinstance(cls, type) and issubclass(cls, Instrument)) or cls is Instrument:
-        return ["it is not a subclass of kincal.instrument.Instrument"]
+    if _not_a_subclass(cls, Instrument):
+        return _not_a_subclass(cls, Instrument)
     problems = []
     if not (isinstance(cls.name, str) and cls.name.isidentifier() and cls.name == cls.name.lower()):
         problems.append(f"'name' must be a lower-case identifier, got {cls.name!r}")
@@ -345,22 +358,16 @@ def _instrument_problems(cls: object) -> list[str]:
         problems.append(f"'measuring_range' must be None or a positive number (SI), got {span!r}")
     if not (isinstance(cls.options, tuple) and all(isinstance(o, Option) for o in cls.options)):
         problems.append(f"'options' must be a tuple of kincal.instrument.Option, got {cls.options!r}")
-    missing = [m for m in INSTRUMENT_METHODS if getattr(cls, m) is getattr(Instrument, m)]
-    if missing:
-        problems.append(f"it does not implement {', '.join(missing)}")
-    return problems
+    return problems + _unimplemented(cls, Instrument, INSTRUMENT_METHODS)
 
 
 def _basis_problems(cls: object) -> list[str]:
     """What ``cls`` lacks to be an error-function basis (empty if nothing)."""
-    if not (isinstance(cls, type) and issubclass(cls, ErrorFunctionBasis)) or cls is ErrorFunctionBasis:
-        return ["it is not a subclass of kincal.basis.ErrorFunctionBasis"]
+    if _not_a_subclass(cls, ErrorFunctionBasis):
+        return _not_a_subclass(cls, ErrorFunctionBasis)
     problems = []
     if not (isinstance(cls.name, str) and cls.name.isidentifier()):
         problems.append(f"'name' must be an identifier, got {cls.name!r}")
     if not (isinstance(cls.options, tuple) and all(isinstance(o, str) for o in cls.options)):
         problems.append(f"'options' must be a tuple of key names, got {cls.options!r}")
-    missing = [m for m in BASIS_METHODS if getattr(cls, m) is getattr(ErrorFunctionBasis, m)]
-    if missing:
-        problems.append(f"it does not implement {', '.join(missing)}")
-    return problems
+    return problems + _unimplemented(cls, ErrorFunctionBasis, BASIS_METHODS)
