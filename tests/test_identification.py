@@ -246,3 +246,16 @@ def test_run_refuses_a_foreign_results_file_and_writes_nothing(tmp_path, capsys)
     assert "refusing to overwrite a file kincal did not write" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.json"]
     assert (tmp_path / "results.json").read_text() == '{"mine": true}\n'
+
+
+def test_nine_circles_beat_the_papers_three_under_noise(paper):
+    """Better set-ups, same noise: the standard deviations of the paper's four ES shrink at least 4-fold."""
+    noisy_paper = identify(dataclasses.replace(paper.experiment, noise="datasheet", eij_method="exact"), kinematics=paper.kinematics)
+    nine = identify(load_experiment(MACHINES / "tsai_pkm" / "nine_circles_experiment.yaml"), kinematics=paper.kinematics)
+    assert nine.observed.size == 459
+    for name, true in INJECTED.items():
+        sigma_paper = dict(zip((noisy_paper.experiment.parameters[j].name for j in noisy_paper.pruning.kept), noisy_paper.final.sigma))[name]
+        kept = [nine.experiment.parameters[j].name for j in nine.pruning.kept]
+        sigma_nine = nine.final.sigma[kept.index(name)]
+        assert sigma_nine < sigma_paper / 4, name
+        assert abs(nine.final.values[kept.index(name)] - true) < 4 * sigma_nine, name
