@@ -5,6 +5,8 @@ The public API; everything not listed in ``__all__`` may change.
 
 from __future__ import annotations
 
+import importlib
+
 from kincal.errors import (
     CompensationError,
     ConfigError,
@@ -25,13 +27,38 @@ from kincal.kinematics import Kinematics, Sensitivity
 from kincal.machine_description import Joint, Loop, Machine, Workspace, load_machine
 from kincal.parameters import Parameter
 
+_LAZY = {
+    "Compensation": "kincal.compensation",
+    "NcModel": "kincal.compensation",
+    "compensate": "kincal.compensation",
+    "Experiment": "kincal.experiment",
+    "load_experiment": "kincal.experiment",
+    "Identification": "kincal.identification",
+    "identify": "kincal.identification",
+    "SerialCalibration": "kincal.serial_calibration",
+    "calibrate": "kincal.serial_calibration",
+    "load_serial": "kincal.serial_calibration",
+}
+"""Public names imported on first use, so that ``import kincal`` (and every CLI call) stays fast."""
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'kincal' has no attribute '{name}'")
+
 __version__ = "0.1.0"
 
 __all__ = [
+    "Compensation",
     "CompensationError",
     "ConfigError",
     "ConvergenceError",
+    "Experiment",
     "IdentifiabilityError",
+    "Identification",
     "Joint",
     "KincalError",
     "Kinematics",
@@ -39,15 +66,22 @@ __all__ = [
     "Machine",
     "MachineDefinitionError",
     "MeasurementFileError",
+    "NcModel",
     "OutsideWorkspaceError",
     "Parameter",
     "PluginError",
     "PoseError",
     "Sensitivity",
+    "SerialCalibration",
     "SingularPoseError",
     "SolverError",
     "UnitError",
     "UnknownNameError",
     "Workspace",
+    "calibrate",
+    "compensate",
+    "identify",
+    "load_experiment",
     "load_machine",
+    "load_serial",
 ]

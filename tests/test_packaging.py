@@ -24,3 +24,10 @@ def test_machine_files_are_package_data():
     suffixes = {p.rsplit(".", 1)[-1] for p in patterns}
     shipped = {p.suffix.lstrip(".") for p in (REPO / "machines").rglob("*") if p.is_file() and p.suffix != ".py"}
     assert shipped <= suffixes
+
+
+def test_every_public_name_resolves():
+    import kincal
+
+    for name in kincal.__all__:
+        assert getattr(kincal, name) is not None, name
