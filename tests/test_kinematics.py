@@ -171,3 +171,34 @@ def test_error_function_adds_a_polynomial_deviation(tmp_path):
     x = q[0, list(machine.moving_joints).index("back_q")]
     # the back strut is along base x at the centre: its length error moves the tool along x
     assert moved[0, 0, 3] - nominal[0, 0, 3] == pytest.approx(a * x + b, rel=1e-3)
+
+
+def test_error_function_columns_of_a_serial_arm_equal_central_differences(tmp_path):
+    """Fourier (rotary axis) and polynomial EF coefficients: AD EIJ = FD of the full model."""
+    import yaml
+
+    document = {
+        "kincal_machine": 1, "name": "arm6r_ef", "urdf": str(MACHINES / "arm6r" / "arm6r.urdf"), "tool": "tool0",
+        "error_functions": [
+            {"name": "pan_runout", "joint": "shoulder_pan_joint", "component": "tx", "basis": "fourier", "order": 2, "tolerance": "20 um"},
+            {"name": "elbow_wobble", "joint": "elbow_joint", "component": "rx", "variable": "shoulder_lift_joint",
+             "basis": "polynomial", "degree": 2, "tolerance": "0.1 mrad"},
+        ],
+    }
+    path = tmp_path / "arm6r_ef.yaml"
+    path.write_text(yaml.safe_dump(document))
+    machine = load_machine(path)
+    assert machine.parameter_names == (
+        "pan_runout_a1", "pan_runout_b1", "pan_runout_a2", "pan_runout_b2", "elbow_wobble_c0", "elbow_wobble_c1", "elbow_wobble_c2",
+    )
+    kinematics = Kinematics(machine)
+    q = np.random.default_rng(4).uniform(-2.5, 2.5, (6, 6))
+    eij = kinematics.eij(q)
+    for column in range(kinematics.n_e):
+        numeric = finite_difference_eij(kinematics, q, column, 1e-6)
+        np.testing.assert_allclose(eij[:, :, column], numeric, atol=1e-8)
+    # the runout's once-per-turn terms move the tool by a1 cos(q) + b1 sin(q) along the pan joint's x axis
+    e = np.zeros(kinematics.n_e)
+    e[0] = 1e-5
+    moved = kinematics.tool_pose(q, e)[:, :3, 3] - kinematics.tool_pose(q)[:, :3, 3]
+    np.testing.assert_allclose(np.linalg.norm(moved, axis=1), 1e-5 * np.abs(np.cos(q[:, 0])), rtol=1e-9)
