@@ -339,7 +339,9 @@ class Kinematics:
         """Batched Newton on the columns ``unknowns`` of ``q``, in place.
 
         ``x <- x - J^-1 r`` for every pose whose residual is still above ``tolerance``, with each
-        step limited to 0.5 (m or rad) in its largest component.
+        step limited to 0.5 (m or rad) in its largest component. A pose whose last step was at
+        round-off (below 1e-14 of its coordinates' size) with a residual below 1e-9 of it has
+        converged too: large machines cannot reach an absolute 1e-14.
 
         Args:
             q: (N, n_q) start configurations, overwritten with the solutions.
@@ -356,13 +358,16 @@ class Kinematics:
         count = len(q)
         active = np.arange(count)
         jacobian: np.ndarray | None = None
+        last_step = np.full(count, np.inf)
         for _ in range(max_iterations + 1):
             residual, derivative = step(q, active)
             if jacobian is None:
                 jacobian = np.zeros((count, *derivative.shape[1:]))
             jacobian[active] = derivative
             size = np.max(np.abs(residual[:, :, 0]), axis=1) if residual.shape[1] else np.zeros(len(active))
-            done = size <= tolerance
+            scale = 1.0 + np.max(np.abs(q[active]), axis=1)
+            at_round_off = (last_step[active] <= 1e-14 * scale) & (size <= 1e-9 * scale)
+            done = (size <= tolerance) | at_round_off
             active, residual, derivative = active[~done], residual[~done], derivative[~done]
             if not len(active):
                 return jacobian
@@ -376,6 +381,7 @@ class Kinematics:
             largest = np.max(np.abs(delta), axis=1, keepdims=True)
             delta *= np.minimum(1.0, 0.5 / np.maximum(largest, 1e-300))  # at most 0.5 (m or rad) per step
             q[np.ix_(active, unknowns)] += delta
+            last_step[active] = np.max(np.abs(delta), axis=1)
             if not np.all(np.isfinite(q[active])):
                 break
         first = int(active[0])

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from conftest import DATASETS, MACHINES
-from kincal import Kinematics, load_machine
+from kincal import ConvergenceError, Kinematics, load_machine
 from kincal.spatial import rotation_error
 from kincal.task_poses import poses_from_task
 
@@ -202,3 +202,21 @@ def test_error_function_columns_of_a_serial_arm_equal_central_differences(tmp_pa
     e[0] = 1e-5
     moved = kinematics.tool_pose(q, e)[:, :3, 3] - kinematics.tool_pose(q)[:, :3, 3]
     np.testing.assert_allclose(np.linalg.norm(moved, axis=1), 1e-5 * np.abs(np.cos(q[:, 0])), rtol=1e-9)
+
+
+def test_newton_stops_at_round_off(arm6r):
+    """A residual stuck at a round-off floor above the tolerance, with steps of 1e-15: converged, not an error."""
+    _, kinematics = arm6r
+
+    def stuck(x, rows):
+        return [np.full((len(rows), 1, 1), 1e-12), np.full((len(rows), 1, 1), 1e3)]
+
+    q = np.full((2, 1), 150.0)  # coordinates of a large machine: 1e-14 absolute is below their round-off
+    jacobian = kinematics._newton(q, np.array([0]), stuck, 1e-14, "did not converge", q)
+    assert jacobian.shape == (2, 1, 1)
+
+    def diverging(x, rows):
+        return [np.full((len(rows), 1, 1), 1e-3), np.full((len(rows), 1, 1), 1.0)]
+
+    with pytest.raises(ConvergenceError, match="sample 0: did not converge"):
+        kinematics._newton(np.zeros((2, 1)), np.array([0]), diverging, 1e-14, "did not converge", np.zeros((2, 1)), max_iterations=5)
