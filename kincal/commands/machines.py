@@ -15,5 +15,5 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     for name, path in machine_files(registry_from(args).machine_dirs).items():
-        print(f"{name:<16} {path}")
+        print(f"{name:<20} {path}")
     return 0
