@@ -259,3 +259,11 @@ def test_nine_circles_beat_the_papers_three_under_noise(paper):
         sigma_nine = nine.final.sigma[kept.index(name)]
         assert sigma_nine < sigma_paper / 4, name
         assert abs(nine.final.values[kept.index(name)] - true) < 4 * sigma_nine, name
+
+
+@pytest.mark.parametrize("noise", ["-1", "abc", "nan"])
+def test_run_rejects_an_impossible_noise_override(capsys, noise):
+    from kincal.cli import main
+
+    assert main(["run", str(PAPER), "--noise", noise]) == 2
+    assert "--noise takes none, datasheet or a factor >= 0 of the datasheet noise" in capsys.readouterr().err

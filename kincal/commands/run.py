@@ -9,8 +9,8 @@ from pathlib import Path
 
 from kincal.commands import registry_from
 from kincal.errors import ConfigError
-from kincal.experiment import Experiment, load_experiment
-from kincal.identification import identify
+from kincal.experiment import Experiment, SetupEntry, load_experiment
+from kincal.identification import Identification, identify
 from kincal.kinematics import Kinematics
 from kincal.measurement_csv import MARKER as MEASUREMENT_MARKER
 from kincal.output_files import check_writable
@@ -49,14 +49,16 @@ def apply_overrides(experiment: Experiment, args: argparse.Namespace) -> Experim
             try:
                 noise = float(noise)
             except ValueError:
-                raise ConfigError(f"--noise takes none, datasheet or a number, got {args.noise!r}") from None
+                noise = -1.0
+            if not noise >= 0.0:
+                raise ConfigError(f"--noise takes none, datasheet or a factor >= 0 of the datasheet noise, got {args.noise!r}")
         changes["noise"] = noise
     if getattr(args, "seed", None) is not None:
         changes["seed"] = args.seed
     return dataclasses.replace(experiment, **changes) if changes else experiment
 
 
-def measurement_file(folder: Path, entry) -> Path:
+def measurement_file(folder: Path, entry: SetupEntry) -> Path:
     """Where a set-up's readings live in a measurement folder: ``<instrument>_<setup>.csv``."""
     return folder / f"{entry.instrument_label}_{entry.setup.label}.csv"
 
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def write_outputs(folder: Path, result) -> None:
+def write_outputs(folder: Path, result: Identification) -> None:
     """``results.json``, and for a simulation the measurement files it simulated.
 
     Every target is checked first (a file kincal did not write is never replaced), so a refusal
