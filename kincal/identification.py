@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kincal.eij_grid import EijGrid, InterpolationError
+from kincal.error_effects import sample_configurations
 from kincal.errors import MeasurementFileError, PoseError
 from kincal.experiment import Experiment
 from kincal.kinematics import Kinematics
@@ -28,6 +29,37 @@ from kincal.stopwatch import Stopwatch
 from kincal.task_poses import poses_from_task
 
 UNOBSERVABLE_HINT = "add a set-up whose readings it moves: another plane, radius or ball location, or another instrument"
+
+
+def observability_hints(kinematics: Kinematics, names: set[str]) -> dict[str, str]:
+    """For the machine ES in ``names``: where in the workspace each moves the tool most, and along what.
+
+    The sentence tells a user what set-up would see an ES the measurements miss: over poses
+    spread across the machine's range (:func:`kincal.error_effects.sample_configurations`),
+    the pose where ``|EIJ[0:3, j]| · tol_j`` is largest and the direction of that motion.
+    """
+    indices = [j for j, p in enumerate(kinematics.machine.parameters) if p.name in names]
+    if not indices:
+        return {}
+    q = sample_configurations(kinematics)
+    eij = kinematics.eij(q)[:, :3, :]
+    positions = kinematics.tool_pose(q)[:, :3, 3]
+    hints = {}
+    for j in indices:
+        parameter = kinematics.machine.parameters[j]
+        size = np.linalg.norm(eij[:, :, j], axis=1) * parameter.tolerance
+        k = int(np.argmax(size))
+        if size[k] < 1e-9:
+            hints[parameter.name] = "it does not move the tool anywhere in the machine's range (to first order): no instrument on the tool can see it"
+            continue
+        direction = eij[k, :, j] / np.linalg.norm(eij[k, :, j])
+        hints[parameter.name] = (
+            f"at its tolerance it moves the tool by up to {size[k] * 1e6:.3g} µm, most at "
+            f"({', '.join(f'{v:.3g}' for v in positions[k])}) m along ({', '.join(f'{v:.2f}' for v in direction)}): "
+            f"add a set-up whose readings change along that direction there (a ball-bar circle through that point in a "
+            f"plane containing it, an interferometer line along it)"
+        )
+    return hints
 
 
 @dataclass
@@ -184,7 +216,8 @@ def identify(experiment: Experiment, measurement_files: list | None = None, kine
     pruning = prune(
         matrix, parameters, set(experiment.preferred), observability_ratio=experiment.observability_ratio,
         correlation_tolerance=experiment.correlation_tolerance, scale_by_tolerance=experiment.scale_by_tolerance,
-        hints={p.name: UNOBSERVABLE_HINT for p in parameters},
+        hints={**{p.name: UNOBSERVABLE_HINT for p in parameters},
+               **observability_hints(kinematics, {p.name for p in parameters if p.preferred} | set(experiment.preferred))},
     )
     kept = pruning.kept
     linear = solve_linear(matrix[:, kept], observed - nominal, sigma)

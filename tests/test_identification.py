@@ -185,7 +185,17 @@ def test_missing_measurement_file_is_named(paper, tmp_path):
 
 def test_preferred_unobservable_error_source_says_what_would_see_it(tmp_path):
     path = write_experiment(tmp_path, lambda d: d.update(preferred=["left_bend_y"]))
-    with pytest.raises(IdentifiabilityError, match=r"preferred error source 'left_bend_y' is not observable.*another plane"):
+    with pytest.raises(IdentifiabilityError, match=r"preferred error source 'left_bend_y' is not observable.*does not move the tool anywhere"):
+        identify(load_experiment(path))
+
+    def only_the_yz_circle(document):  # on the plane x = 0 the left ground joint's axial location does not act
+        document.update(preferred=["left_ground_axial"])
+        document["instruments"][0]["setups"] = document["instruments"][0]["setups"][1:2]
+
+    path = write_experiment(tmp_path, only_the_yz_circle)
+    message = (r"preferred error source 'left_ground_axial' is not observable.*moves the tool by up to 41.1 µm, most at "
+               r"\(-0.19, -0.19, -0.52\) m along \(-0.51, -0.36, 0.78\): add a set-up whose readings change along that direction")
+    with pytest.raises(IdentifiabilityError, match=message):
         identify(load_experiment(path))
 
 
