@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import yaml
 import yourdfpy
 from conftest import DATASETS, MACHINES, needs_datasets
 from scipy.spatial.transform import Rotation
@@ -167,7 +168,7 @@ def calibrated(tmp_path: Path, machine, data: Readings, options: SerialOptions =
     """``calibrate`` of the arm on ``data`` (and ``held`` as the held-out file), both written as CSV files in ``tmp_path``."""
     train = write_readings(tmp_path / f"{name}.csv", machine, data)
     validate = None if held is None else write_readings(tmp_path / f"{name}_held.csv", machine, held)
-    return calibrate(ARM, train, machine.tool, options, validate=validate)
+    return calibrate(ARM, train, tip=machine.tool, options=options, validate=validate)
 
 
 def predict(calibration: SerialCalibration, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -191,19 +192,38 @@ def registered_model(csv: Path, machine, options: SerialOptions = TRACKER) -> Me
     return MeasurementModel(kinematics, register([setup_model(experiment, kinematics, entry)], entry.readings.reshape(-1)), experiment.parameters)
 
 
-def pinocchio_readings(urdf_text: str, names, q: np.ndarray) -> np.ndarray:
-    """Target positions in the instrument frame by pinocchio's forward kinematics of a URDF text."""
+def pinocchio_readings(urdf_text: str, names, q: np.ndarray, frames: dict) -> np.ndarray:
+    """Target positions in the instrument frame: pinocchio's forward kinematics of a robot URDF text and a ``frames.yaml`` document.
+
+    ``T_instrument_target = T_root_instrument^-1 · T_root_tip(q) · T_tip_target``, each frame
+    built by pinocchio from its translation and quaternion (not kincal's code).
+    """
     model = pin.buildModelFromXML(urdf_text)
     data = model.createData()
-    instrument, target = model.getFrameId("instrument"), model.getFrameId("target")
+    def placement(entry: dict) -> tuple[int, pin.SE3]:
+        qx, qy, qz, qw = entry["quaternion_xyzw"]
+        return model.getFrameId(entry["parent"]), pin.SE3(pin.Quaternion(qw, qx, qy, qz).toRotationMatrix(), np.array(entry["translation"]))
+    (instrument_parent, instrument), (target_parent, target) = placement(frames["instrument"]), placement(frames["target"])
     out = []
     for row in q:
         configuration = pin.neutral(model)
         for name, value in zip(names, row):
             configuration[model.joints[model.getJointId(name)].idx_q] = value
         pin.framesForwardKinematics(model, data, configuration)
-        out.append((data.oMf[instrument].inverse() * data.oMf[target]).translation)
+        reading = (data.oMf[instrument_parent] * instrument).inverse() * data.oMf[target_parent] * target
+        out.append(reading.translation)
     return np.array(out)
+
+
+def urdf_names(text: str) -> tuple[str, set[str], set[str]]:
+    """The root link, the links and the joints of a URDF text (ElementTree: independent of kincal)."""
+    import xml.etree.ElementTree as ET
+
+    robot = ET.fromstring(text)
+    links = {link.get("name") for link in robot.findall("link")}
+    children = {joint.find("child").get("link") for joint in robot.findall("joint")}
+    (root,) = links - children
+    return root, links, {joint.get("name") for joint in robot.findall("joint")}
 
 
 def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
@@ -297,15 +317,26 @@ def test_6r_held_out_error_within_noise_floor_and_pinocchio_agrees(arm, tmp_path
     written = write_outputs(calibration, tmp_path / "calibrated")
     urdf = (tmp_path / "calibrated" / "arm6r.urdf").read_text()
     assert written[0].name == "arm6r.urdf" and urdf == marked_urdf(calibrated_urdf_text(calibration))
+    # drop-in: the input's root, links and joints; the frames apart
+    assert urdf_names(urdf) == urdf_names(ARM.read_text()) and urdf_names(urdf)[0] == "base_link"
+    frames = yaml.safe_load((tmp_path / "calibrated" / "frames.yaml").read_text())
+    assert frames["kincal_frames"] == 1 and frames["robot"] == "arm6r.urdf"
+    assert (frames["frames"]["instrument"]["parent"], frames["frames"]["target"]["parent"]) == ("base_link", "tool0")
+    for entry in frames["frames"].values():  # rpy and quaternion are the same rotation
+        np.testing.assert_allclose(Rotation.from_euler("xyz", entry["rpy"]).as_matrix(), Rotation.from_quat(entry["quaternion_xyzw"]).as_matrix(), atol=1e-12)
     predicted, _ = predict(calibration, held.q)
-    by_pinocchio = pinocchio_readings(urdf, machine.moving_joints, held.q)
+    by_pinocchio = pinocchio_readings(urdf, machine.moving_joints, held.q, frames["frames"])
     assert np.max(np.abs(by_pinocchio - predicted)) < 1e-9
     held_out_pinocchio = np.sqrt(np.mean(np.sum((held.positions - by_pinocchio) ** 2, axis=1)))
     assert abs(held_out_pinocchio - validation.after["rms"]) < 1e-9
     robot = yourdfpy.URDF.load(str(tmp_path / "calibrated" / "arm6r.urdf"), load_meshes=False)
-    assert robot.base_link == "instrument" and "target" in robot.link_map
-    robot.update_cfg(dict(zip(machine.moving_joints, held.q[0])))
-    assert np.linalg.norm(robot.get_transform("target", "instrument")[:3, 3] - predicted[0]) < 1e-9
+    assert robot.base_link == "base_link" and set(robot.link_map) == urdf_names(ARM.read_text())[1]
+    # the second URDF holds the frames as leaves on the same root: instrument -> target is the reading
+    with_frames = yourdfpy.URDF.load(str(tmp_path / "calibrated" / "arm6r_with_frames.urdf"), load_meshes=False)
+    assert with_frames.base_link == "base_link"
+    for row in range(3):
+        with_frames.update_cfg(dict(zip(machine.moving_joints, held.q[row])))
+        assert np.linalg.norm(with_frames.get_transform("target", "instrument")[:3, 3] - predicted[row]) < 1e-9
     if full_pose:
         report = (tmp_path / "calibrated" / "report.html").read_text()
         assert "orientation (mrad)" in report

@@ -3,8 +3,8 @@
 Reads the URDF (only the chain root -> tip) and a joint + measurement CSV
 (:mod:`kincal.files.joint_csv`), runs the experiment they make (:mod:`kincal.serial.calibration`:
 the same identification as ``kincal run``), prints a summary and, with ``--out``, writes the
-calibrated URDF (same file name), ``experiment.yaml``, ``results.json`` and ``report.html``
-there — only when everything succeeded (:mod:`kincal.serial.outputs`).
+calibrated URDF (same file name, root and links), ``frames.yaml``, ``ROBOT_with_frames.urdf``,
+``experiment.yaml``, ``results.json`` and ``report.html`` there — only when everything succeeded (:mod:`kincal.serial.outputs`).
 """
 
 from __future__ import annotations
@@ -39,7 +39,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("measurements", type=Path, help="CSV: one column per joint (URDF names), then x,y,z[,qx,qy,qz,qw]")
     parser.add_argument("--tip", help="the link carrying the target (default: the end of the URDF's longest chain)")
     parser.add_argument("--out", type=Path,
-                        help="folder for the calibrated URDF, experiment.yaml, results.json and report.html (written only on success)")
+                        help="folder for the calibrated URDF (same root and links), frames.yaml, ROBOT_with_frames.urdf, experiment.yaml, "
+                             "results.json and report.html (written only on success)")
     parser.add_argument("--length-unit", default="m", metavar="UNIT",
                         help=f"unit of x,y,z and prismatic joints in the CSV (default m; {', '.join(LENGTH_UNITS)})")
     parser.add_argument("--angle-unit", default="rad", metavar="UNIT",
@@ -86,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     machine = load_serial(args.urdf, args.tip)
     options = options_from(args, parse_fixed(args.fix, machine, args.length_unit, args.angle_unit))
     where = (args.out or args.measurements.parent) / "experiment.yaml"
-    calibration = calibrate(args.urdf, args.measurements, args.tip, options, validate=args.validate, registry=registry_from(args), where=where)
+    calibration = calibrate(args.urdf, args.measurements, tip=args.tip, options=options, validate=args.validate, registry=registry_from(args), where=where)
     if args.strict:
         check_strictly(calibration.identification)
     print_warnings(calibration.identification)

@@ -12,21 +12,25 @@ validation, cross-validation. What stays serial:
 - the number of parameters well-spread postures identify, ``4R + 2P + 6`` (full poses) or
   ``4R + 2P + 3`` (positions), frames included, ``R`` and ``P`` the chain's revolute and
   prismatic joints, checked against the rank of ``M`` on random postures (:func:`identifiable`);
-- the calibrated URDF with the frames ``instrument`` (its root) and ``target`` (on the tip), so
-  that any URDF library predicts the readings (:mod:`kincal.serial.outputs`).
+- the calibrated robot URDF, with the input's root, links and joints (a drop-in replacement),
+  and the identified ``instrument`` and ``target`` frames apart (:mod:`kincal.serial.frames`,
+  :mod:`kincal.serial.outputs`), so that any URDF library predicts the readings.
+
+:func:`calibrate` takes files, or arrays and DataFrames in a notebook (:mod:`kincal.serial.inputs`).
 
 Units: SI (m, rad).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from kincal.errors import IdentifiabilityError, MachineDefinitionError, MeasurementFileError
+from kincal.errors import ConfigError, IdentifiabilityError, MachineDefinitionError, MeasurementFileError
 from kincal.files.joint_csv import reads_poses
 from kincal.identification.experiment import Experiment, experiment_from_document, postures_entry
 from kincal.identification.fit import candidate_columns
@@ -35,12 +39,12 @@ from kincal.identification.options import FitOptions
 from kincal.identification.pipeline import HeldOut, Identification, identify, register, setup_model
 from kincal.identification.postures import check_target_moves
 from kincal.model.kinematics import Kinematics
-from kincal.model.machine import Machine, read_urdf
+from kincal.model.machine import Machine
 from kincal.plugin.manager import Registry, default_registry, load_machine
+from kincal.serial.frames import frames_document, output_names
+from kincal.serial.inputs import is_temporary, is_urdf_text, postures_file, robot_file
 
 INSTRUMENT_LABEL = "mocap"
-INSTRUMENT_LINK = "instrument"
-TARGET_LINK = "target"
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,25 @@ class SerialOptions:
     seed: int = 0
 
 
+@dataclass(frozen=True)
+class IdentifiedParameter:
+    """One unknown of a calibration and what the fit made of it.
+
+    Attributes:
+        name: the parameter (``<joint>_tx`` ... ``_rz``, ``<joint>_offset``, ``mocap_instrument_x`` ...).
+        value: the identified value, SI (0 when pruned).
+        sigma: its standard deviation, SI; None when pruned.
+        unit: ``m`` or ``rad``.
+        status: ``kept``, ``unobservable``, ``correlated`` or ``excluded``.
+    """
+
+    name: str
+    value: float
+    sigma: float | None
+    unit: str
+    status: str
+
+
 @dataclass
 class SerialCalibration:
     """A serial calibration: the identification and what only a serial chain has.
@@ -75,7 +98,7 @@ class SerialCalibration:
     Attributes:
         identification: the identification (its experiment is :func:`experiment_document`'s).
         document: the experiment document (written as ``experiment.yaml``).
-        urdf_path: the robot's URDF.
+        urdf_path: the robot's URDF (for URDF text: the temporary file it was read from).
         identifiable: parameter counts: ``theoretical`` (the formula, for the full set),
             ``formula``, ``revolute``, ``prismatic``, ``generic`` (rank on well-spread postures),
             ``kept``.
@@ -98,6 +121,29 @@ class SerialCalibration:
         """Whether the readings are full poses."""
         return self.identification.model.setups[0].instrument.reading_size == 6
 
+    @property
+    def parameters(self) -> list[IdentifiedParameter]:
+        """Every unknown (the robot's, then the frames'), with its identified value, sigma, unit and pruning status."""
+        result = self.identification
+        values = result.values()
+        sigmas = dict(zip(result.pruning.kept, result.final.sigma))
+        status = {step.parameter: step.status for step in result.pruning.steps}
+        return [
+            IdentifiedParameter(p.name, float(values[j]), float(sigmas[j]) if j in sigmas else None, p.unit,
+                                "kept" if j in sigmas else status.get(j, "excluded"))
+            for j, p in enumerate(result.experiment.parameters)
+        ]
+
+    @property
+    def residuals(self) -> dict[str, Any]:
+        """Residual statistics, m (rad for angles): ``before`` (registration only) and ``after`` on the
+        training postures (``rms``, ``max``, ``count``, ...), and ``validation`` (the same) with held-out postures."""
+        result = self.identification
+        out: dict[str, Any] = {"before": result.training.before, "after": result.training.after}
+        if result.validation is not None:
+            out["validation"] = {"before": result.validation.before, "after": result.validation.after}
+        return out
+
     def frames(self) -> tuple[np.ndarray, np.ndarray]:
         """The identified instrument frame (the base in it) and target frame (in the tip), 4x4."""
         setup = self.identification.model.setups[0]
@@ -108,27 +154,45 @@ class SerialCalibration:
         setup = self.identification.model.setups[0].setup
         return setup.instrument_frame, setup.target_frame
 
+    def frames_document(self) -> dict[str, Any]:
+        """The identified frames as the ``frames.yaml`` document (:mod:`kincal.serial.frames`)."""
+        instrument, target = self.frames()
+        return frames_document(output_names(self.urdf_path.name)[0], self.machine.root, self.machine.tool, instrument, target, self.full_pose)
 
-def load_serial(urdf_path: str | Path, tip: str | None = None) -> Machine:
-    """The serial machine of a bare URDF (only the chain root -> tip).
+    def to_urdf(self, path: str | Path | None = None, frames: bool = False) -> str:
+        """The calibrated robot URDF (drop-in: the input's root, links and joints); written to ``path`` too if given.
+
+        ``frames=True``: with kincal's ``instrument`` and ``target`` leaf links (``ROBOT_with_frames.urdf``).
+
+        Raises:
+            ConfigError: ``path`` is a file kincal did not write.
+        """
+        from kincal.serial.outputs import write_urdf
+
+        return write_urdf(self, path, frames)
+
+    def write(self, out: str | Path) -> list[Path]:
+        """Write every output of ``kincal calibrate --out`` into ``out`` (:func:`kincal.serial.outputs.write_outputs`)."""
+        from kincal.serial.outputs import write_outputs
+
+        return write_outputs(self, out)
+
+
+def load_serial(urdf: str | Path, tip: str | None = None) -> Machine:
+    """The serial machine of a URDF (only the chain root -> tip), given as a path or as URDF text.
+
+    kincal's frames (``instrument``, ``target``: :mod:`kincal.serial.frames`) in the file are
+    removed first, so that an earlier calibration's URDF is calibrated again; the machine is then
+    read from a temporary copy (:func:`kincal.serial.inputs.robot_file`).
 
     Raises:
-        MachineDefinitionError, UnknownNameError: not a URDF, or the tip is not one of its links.
-        MachineDefinitionError: the URDF already has a link named ``instrument`` or ``target``.
+        MachineDefinitionError, UnknownNameError: not a URDF, the tip is not one of its links, or a
+            link is named like kincal's frames without being one.
     """
-    urdf_path = Path(urdf_path)
-    if urdf_path.suffix.lower() != ".urdf":
-        raise MachineDefinitionError("expected a URDF file (*.urdf)", str(urdf_path))
-    machine = load_machine(urdf_path, tool=tip)
+    path, _ = robot_file(urdf)
+    machine = load_machine(path, tool=tip)
     if machine.loops:
-        raise MachineDefinitionError("kincal calibrate needs a serial chain; this machine has loop closures", str(urdf_path))
-    root, joints = read_urdf(urdf_path)
-    taken = [name for name in (INSTRUMENT_LINK, TARGET_LINK) if name in {root} | {j.child for j in joints.values()}]
-    if taken:
-        raise MachineDefinitionError(
-            f"the URDF already has link(s) {', '.join(taken)}; the calibrated URDF adds links '{INSTRUMENT_LINK}' and '{TARGET_LINK}'; rename them",
-            str(urdf_path),
-        )
+        raise MachineDefinitionError("kincal calibrate needs a serial chain; this machine has loop closures", str(path))
     return machine
 
 
@@ -202,31 +266,58 @@ def identifiable(experiment: Experiment, kinematics: Kinematics, setup: SetupMod
 
 
 def calibrate(
-    urdf_path: str | Path, measurements: str | Path, tip: str | None = None, options: SerialOptions | None = None, *,
-    validate: str | Path | None = None, registry: Registry | None = None, where: Path | None = None, kinematics: Kinematics | None = None,
+    urdf: str | Path, joints: Any, readings: Any = None, tip: str | None = None, options: SerialOptions | None = None, *,
+    joint_names: Sequence[str] | None = None, validate: Any = None, registry: Registry | None = None, where: Path | None = None,
+    kinematics: Kinematics | None = None,
 ) -> SerialCalibration:
-    """Calibrate a serial robot (the module docstring).
+    """Calibrate a serial robot (the module docstring): from files, or from arrays in a notebook.
+
+    ::
+
+        calibration = kincal.calibrate("ur10.urdf", "postures.csv", tip="tool0")           # files
+        calibration = kincal.calibrate(urdf_text, q, xyz, tip="tool0")                      # (N, n) joints, (N, 3) m
+        calibration = kincal.calibrate("ur10.urdf", frame, tip="tool0")                    # a DataFrame: joints, x, y, z
+        calibration.parameters, calibration.residuals, calibration.to_urdf("ur10_calibrated.urdf")
 
     Args:
-        urdf_path: the robot's URDF.
-        measurements: the joint + measurement CSV (:mod:`kincal.files.joint_csv`).
+        urdf: the robot's URDF: a path, or its text. A URDF with kincal's frames (an earlier
+            calibration's ``ROBOT_with_frames.urdf``) is calibrated without them: they are
+            re-estimated.
+        joints: the postures: the joint + measurement CSV's path (:mod:`kincal.files.joint_csv`,
+            then no ``readings``), an ``(N, n)`` array (columns: the chain's joints from the root,
+            or ``joint_names``), a mapping joint name -> ``(N,)`` values, or a table with
+            ``.columns`` and ``.to_numpy()`` (a pandas DataFrame), which may hold the readings'
+            columns too (:mod:`kincal.serial.inputs`). In ``options``' units (default m, rad).
+        readings: ``(N, 3)`` target positions or ``(N, 7)`` poses ``x, y, z, qx, qy, qz, qw`` in
+            the instrument frame (or a table of those columns); None when ``joints`` holds them.
         tip: the link carrying the target (default: the end of the URDF's longest chain).
         options: the options (default: :class:`SerialOptions`).
-        validate: a held-out CSV of the same robot and instrument set-up.
+        joint_names: the joint of each column of an array ``joints``.
+        validate: held-out postures of the same robot and instrument set-up: a CSV path, a table
+            like ``joints``, or a pair ``(joints, readings)``.
         registry: the plugin registry (default: the default plugins).
         where: the experiment's file name, for messages (default ``experiment.yaml`` beside the CSV).
         kinematics: the kinematics of an earlier calibration of the same URDF and tip, to reuse
             its CasADi functions (repeated calibrations, benchmarks).
 
+    Changed: ``readings`` is the third parameter. The earlier positional form
+    ``calibrate(urdf, csv, tip, options)`` still works (a string third argument is the tip);
+    write ``calibrate(urdf, csv, tip="tool0", options=...)``. The calibrated URDF keeps the
+    robot's root; the frames are apart (:meth:`SerialCalibration.frames_document`).
+
     Raises:
-        MachineDefinitionError, MeasurementFileError, ConfigError: bad files or options.
+        MachineDefinitionError, MeasurementFileError, ConfigError: bad files, arrays or options.
         IdentifiabilityError: too few postures, a target that does not move, pruning failed.
         SolverError: a solve did not converge.
     """
+    if isinstance(readings, str):  # the earlier positional form calibrate(urdf, csv, tip, options)
+        readings, tip, options = None, readings, tip if isinstance(tip, SerialOptions) else options
+    if isinstance(readings, Path):
+        raise ConfigError(f"readings is a path ({readings}); a CSV holds joints and readings together: calibrate(urdf, csv, tip=...)", "kincal.calibrate")
     options = options or SerialOptions()
     registry = registry or default_registry()
-    machine = kinematics.machine if kinematics is not None else load_serial(urdf_path, tip)
-    measurements = Path(measurements)
+    machine = kinematics.machine if kinematics is not None else load_serial(urdf, tip)
+    measurements = postures_file(joints, readings, machine.actuated, joint_names)
     document = experiment_document(machine, measurements, options)
     where = where or measurements.with_name("experiment.yaml")
     experiment = experiment_from_document(document, where, registry)
@@ -234,22 +325,24 @@ def calibrate(
     check_target_moves(entry.postures, options.noise)
     held_out = None
     if validate is not None:
-        if reads_poses(validate) != reads_poses(measurements):
+        held_joints, held_readings = validate if isinstance(validate, tuple) else (validate, None)
+        validate_file = postures_file(held_joints, held_readings, machine.actuated, joint_names, name="held_out.csv")
+        if reads_poses(validate_file) != reads_poses(measurements):
             raise MeasurementFileError(
-                f"the held-out file {validate} has other reading columns than the training file {measurements} "
+                f"the held-out file {validate_file} has other reading columns than the training file {measurements} "
                 "(positions x,y,z or poses x,y,z,qx,qy,qz,qw: give both the same)"
             )
-        block = _postures_block("held_out", Path(validate), options)
-        held = postures_entry(entry.instrument, INSTRUMENT_LABEL, entry.error_label, block, f"--validate {validate}", machine, where)
-        held_out = HeldOut(str(validate), [held], [None])
+        block = _postures_block("held_out", validate_file, options)
+        held = postures_entry(entry.instrument, INSTRUMENT_LABEL, entry.error_label, block, f"--validate {validate_file}", machine, where)
+        held_out = HeldOut(str(validate_file) if not is_temporary(validate_file) else "held-out arrays", [held], [None])
     kinematics = kinematics or Kinematics(machine)
     registered = register([setup_model(experiment, kinematics, entry)], entry.readings.reshape(-1))[0]
     counts = identifiable(experiment, kinematics, registered)
-    readings = entry.readings.size
-    if readings <= counts["generic"]:
+    readings_count = entry.readings.size
+    if readings_count <= counts["generic"]:
         needed = counts["generic"] // entry.instrument.reading_size + 1
         raise IdentifiabilityError(
-            f"{entry.setup.samples} postures give {readings} readings, fewer than the {counts['generic']} parameters of the "
+            f"{entry.setup.samples} postures give {readings_count} readings, fewer than the {counts['generic']} parameters of the "
             f"'{'full' if experiment.fit.parameters == 'auto' else experiment.fit.parameters}' model need; measure at least {needed} postures (three times as many, well spread, is better)"
         )
     result = identify(experiment, kinematics=kinematics, held_out=held_out)
@@ -259,4 +352,5 @@ def calibrate(
             f"these postures identify {counts['kept']} of the {counts['generic']} parameters well-spread postures would; "
             "the pruning report says which fell below the threshold and why (add postures that move them)"
         )
-    return SerialCalibration(result, document, Path(urdf_path), counts, entry.postures.ignored)
+    source = Path(machine.urdf_path) if is_urdf_text(urdf) else Path(urdf)
+    return SerialCalibration(result, document, source, counts, entry.postures.ignored)
