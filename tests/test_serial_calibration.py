@@ -34,6 +34,7 @@ from scipy.spatial.transform import Rotation
 
 import kincal.commands.cli as cli
 from kincal.compensation.calibrated_machine import marked_urdf
+from kincal.compensation.urdf_export import ExtraJoint, calibrated_urdf
 from kincal.errors import (
     ConfigError, IdentifiabilityError, MachineDefinitionError, MeasurementFileError, UnitError, UnknownNameError,
 )
@@ -342,6 +343,44 @@ def test_6r_held_out_error_within_noise_floor_and_pinocchio_agrees(arm, tmp_path
         assert "orientation (mrad)" in report
 
 
+def test_calibrating_the_output_again_converges_to_the_same(arm, tmp_path):
+    """The calibrated URDF, the with-frames URDF and kincal's former output (root ``instrument``) are calibrated again, not refused.
+
+    The same readings on the calibrated robot: the errors found are zero (to the fit's
+    convergence), the frames are re-estimated to the same poses, the predictions are the same.
+    """
+    machine, _ = arm
+    errors = realistic_errors(machine, 3)
+    train, held = simulated(arm, 60, 41, errors), simulated(arm, 30, 42, errors)
+    first = calibrated(tmp_path, machine, train)
+    write_outputs(first, tmp_path / "first")
+    csv = tmp_path / "train.csv"
+    instrument, target = first.frames()
+    former = tmp_path / "former" / "arm6r.urdf"  # kincal 0.1's calibrated URDF: root 'instrument', a 'target' leaf
+    former.parent.mkdir()
+    former.write_text(calibrated_urdf(first.machine, first.identification.values()[: len(machine.parameters)], [
+        ExtraJoint("instrument_joint", "instrument", "base_link", instrument), ExtraJoint("target_joint", "tool0", "target", target)]))
+    expected, _ = predict(first, held.q)
+    for source in (tmp_path / "first" / "arm6r.urdf", tmp_path / "first" / "arm6r_with_frames.urdf", former):
+        again = calibrate(source, csv, options=TRACKER)  # default tip: the robot's, not kincal's target frame
+        assert again.machine.root == "base_link" and again.machine.tool == "tool0"
+        robot = again.identification.values()[: len(machine.parameters)]
+        assert np.max(np.abs(robot)) < 1e-8  # nothing left to find
+        np.testing.assert_allclose(again.frames()[0], instrument, atol=1e-9)  # re-estimated, the same
+        np.testing.assert_allclose(again.frames()[1][:3, 3], target[:3, 3], atol=1e-9)
+        predicted, _ = predict(again, held.q)
+        assert np.max(np.linalg.norm(predicted - expected, axis=1)) < 1e-9
+        out = tmp_path / f"again_{source.parent.name}_{source.stem}"
+        write_outputs(again, out)
+        assert urdf_names((out / "arm6r.urdf").read_text()) == urdf_names(ARM.read_text())
+        if source != tmp_path / "first" / "arm6r.urdf":  # frames stripped: experiment.yaml runs on the robot kincal calibrated
+            assert yaml.safe_load((out / "experiment.yaml").read_text())["machine"] == str((out / "inputs" / "arm6r.urdf").resolve())
+            status = cli.main(["run", str(out / "experiment.yaml")])
+            assert status == 0
+    with pytest.raises(ConfigError, match=r"would overwrite the calibration's input arm6r\.urdf"):
+        write_outputs(calibrate(tmp_path / "first" / "arm6r.urdf", csv, options=TRACKER), tmp_path / "first")
+
+
 def test_standard_deviations_are_honest_monte_carlo(arm, tmp_path):
     """200 full nonlinear fits (registration, damped Gauss-Newton) with fresh noise, same postures.
 
@@ -487,7 +526,7 @@ def test_cli_writes_urdf_results_and_report(capsys, tmp_path, arm):
     status, stdout, err = run_cli(capsys, *argv)
     assert status == 0, err
     assert "27 parameters identified" in stdout and "cross-validation (4-fold" in stdout
-    assert sorted(p.name for p in out.iterdir()) == ["arm6r.urdf", "experiment.yaml", "report.html", "results.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["arm6r.urdf", "arm6r_with_frames.urdf", "experiment.yaml", "frames.yaml", "report.html", "results.json"]
     document = json.loads((out / "results.json").read_text())
     assert (document["schema"], document["schema_version"], document["command"]) == ("kincal-results", 2, "calibrate")
     assert document["serial"]["identifiable"]["kept"] == 27
@@ -688,7 +727,7 @@ def test_fix_messages(arm, tmp_path):
     taken = tmp_path / "taken.urdf"
     taken.write_text(ARM.read_text().replace('<link name="tool0"/>', '<link name="tool0"/><link name="target"/>'
                                              '<joint name="t" type="fixed"><parent link="tool0"/><child link="target"/></joint>'))
-    with pytest.raises(MachineDefinitionError, match=r"the URDF already has link\(s\) target; the calibrated URDF adds links 'instrument' and 'target'"):
+    with pytest.raises(MachineDefinitionError, match=r"taken\.urdf: the URDF has a link 'target' that is not kincal's target frame .*rename that link"):
         load_serial(taken, "tool0")
     with pytest.raises(MachineDefinitionError, match=r"expected a URDF file \(\*\.urdf\)"):
         load_serial(MACHINES / "tsai_pkm" / "tsai_pkm.yaml")

@@ -30,7 +30,7 @@ import numpy as np
 
 from kincal.errors import ConfigError, MachineDefinitionError
 from kincal.files.joint_csv import POSITION_COLUMNS, QUATERNION_COLUMNS
-from kincal.serial.frames import strip_frames
+from kincal.serial.frames import output_names, strip_frames
 
 READING_COLUMNS = (*POSITION_COLUMNS, *QUATERNION_COLUMNS)
 POSTURES_MARKER = "# written by kincal: the postures and readings kincal.calibrate was given"
@@ -60,8 +60,8 @@ def is_urdf_text(value: object) -> bool:
 def robot_file(urdf: str | Path) -> tuple[Path, tuple[str, ...]]:
     """The URDF file to load for ``urdf`` (a path, or URDF text), and kincal's frames removed from it.
 
-    The user's own file when it is a path without kincal's frames; else a temporary copy named
-    like the original (or ``<robot name>.urdf`` for text), without the frames.
+    The user's own file when it is a path without kincal's frames; else a temporary copy without
+    them, named like the original without ``_with_frames`` (or ``<robot name>.urdf`` for text).
 
     Raises:
         MachineDefinitionError: not a URDF file or text, or a link named like kincal's frames.
@@ -81,7 +81,7 @@ def robot_file(urdf: str | Path) -> tuple[Path, tuple[str, ...]]:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise MachineDefinitionError("URDF file not found" if isinstance(exc, FileNotFoundError) else f"cannot read the URDF: {exc}", str(path)) from exc
-        where, file_name = str(path), path.name
+        where, file_name = str(path), output_names(path.name)[0]
     stripped, removed = strip_frames(text, where)
     if not removed and not is_urdf_text(urdf):
         return Path(urdf), ()
