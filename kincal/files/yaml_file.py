@@ -129,6 +129,17 @@ def load_yaml(path: str | Path) -> Any:
     except UnicodeDecodeError as exc:
         line = data.count(b"\n", 0, exc.start) + 1
         raise ConfigError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at offset {exc.start}; save the file as UTF-8", f"{where}:{line}") from exc
+    return parse_yaml(text, where)
+
+
+def parse_yaml(text: str, where: str) -> Any:
+    """Parse YAML text strictly, as :func:`load_yaml` a file; ``where`` names it in messages (``where:line``).
+
+    Raises:
+        ConfigError: not YAML, a duplicate key, or past a ceiling.
+    """
+    if len(text.encode("utf-8")) > MAX_YAML_BYTES:
+        raise ConfigError(f"the text has more than {MAX_YAML_BYTES:,} bytes; a YAML document kincal reads has at most that (docs/limits.md)", where)
     loader = None
     try:
         loader = _StrictLoader(text)

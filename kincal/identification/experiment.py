@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ from kincal.identification.limits import MAX_GRID_NODES, MAX_READINGS, Limits
 from kincal.identification.options import LOSSES, PARAMETER_CHOICES, PRIORS, SELECTIONS, SOLVERS, FitOptions
 from kincal.identification.postures import PreparedData, read_postures
 from kincal.model.catalog import resolve_machine
+from kincal.files.yaml_file import parse_yaml
 from kincal.model.machine import Machine, load_yaml, read_machine
 from kincal.model.parameters import Parameter
 from kincal.plugin.instrument import Instrument, Setup
@@ -116,21 +118,76 @@ class Experiment:
         """All unknowns: the machine's, then the instruments'."""
         return [*self.machine.parameters, *self.instrument_parameters]
 
+    def with_readings(self, readings: Sequence[Any] | Mapping[str, Any]) -> Experiment:
+        """A copy whose set-ups carry measured readings (SI) instead of measurement files.
 
-def load_experiment(path: str | Path, registry: Registry | None = None, readings_required: bool = True) -> Experiment:
-    """Read and validate an experiment file.
+        Args:
+            readings: per set-up an array ``(samples, reading size)`` (or flat), as the
+                instrument's ``read`` returns them: in reading order (one per set-up), or a
+                mapping set-up label (``instrument/set-up``, or the set-up's own label) -> array;
+                set-ups a mapping leaves out keep their files.
+
+        Raises:
+            ConfigError: a count, label or shape that does not fit the set-ups.
+        """
+        where = f"{self.path}: readings"
+        if isinstance(readings, Mapping):
+            labels = {entry.label: i for i, entry in enumerate(self.setups)} | {entry.setup.label: i for i, entry in enumerate(self.setups)}
+            unknown = [str(k) for k in readings if k not in labels]
+            if unknown:
+                raise UnknownNameError("set-up", unknown[0], [entry.label for entry in self.setups], where)
+            given = {labels[k]: v for k, v in readings.items()}
+        else:
+            if len(readings) != len(self.setups):
+                raise ConfigError(f"{len(readings)} reading arrays for {len(self.setups)} set-ups; give one per set-up, in order", where)
+            given = dict(enumerate(readings))
+        setups = list(self.setups)
+        for i, value in given.items():
+            entry = setups[i]
+            size = entry.instrument.reading_size
+            array = np.asarray(value, dtype=float)
+            if array.size != entry.setup.samples * size or not np.all(np.isfinite(array)):
+                raise ConfigError(
+                    f"set-up '{entry.label}': expected {entry.setup.samples} x {size} finite readings, got shape {array.shape}", where,
+                )
+            setups[i] = dataclasses.replace(entry, measurements=None, readings=array.reshape(entry.setup.samples, size))
+        return dataclasses.replace(self, setups=setups)
+
+
+def load_experiment(
+    path: str | Path | Mapping[str, Any], registry: Registry | None = None, readings_required: bool = True, *,
+    base: str | Path | None = None, readings: Sequence[Any] | Mapping[str, Any] | None = None,
+) -> Experiment:
+    """Read and validate an experiment: a file, its YAML text, or its parsed document (a dict).
+
+    ::
+
+        experiment = kincal.load_experiment("experiment.yaml")
+        experiment = kincal.load_experiment(yaml_text, base="data/", readings=[bar_xy, bar_yz])   # from a notebook
+        result = kincal.identify(experiment)
 
     Args:
-        path: the file.
+        path: the file; or YAML text (a string with a line break); or the document as a mapping.
         registry: the plugins (default: the installed ones).
         readings_required: every set-up needs a measurement file unless the experiment simulates;
             False for a plan, made before anything is measured.
+        base: the folder relative file names (machine, measurements, postures) are relative to,
+            for text or a mapping (default: the current folder; a file's own folder for a file).
+        readings: measured readings instead of measurement files: one array per set-up in
+            reading order, or a mapping set-up label (``instrument/set-up`` or the set-up's
+            label) -> array (:meth:`Experiment.with_readings`).
 
     Raises:
-        ConfigError, UnitError, UnknownNameError: the file is wrong (the key path is named).
+        ConfigError, UnitError, UnknownNameError: the experiment is wrong (the key path is named).
     """
-    path = Path(path)
-    return experiment_from_document(load_yaml(path), path, registry, readings_required)
+    if isinstance(path, Mapping) or (isinstance(path, str) and "\n" in path):
+        where = Path(base if base is not None else Path.cwd()) / "<experiment>"
+        document = dict(path) if isinstance(path, Mapping) else parse_yaml(path, str(where))
+    else:
+        where = Path(path)
+        document = load_yaml(where)
+    experiment = experiment_from_document(document, where, registry, readings_required and readings is None)
+    return experiment if readings is None else experiment.with_readings(readings)
 
 
 def experiment_from_document(document: Any, path: Path, registry: Registry | None = None, readings_required: bool = True) -> Experiment:
