@@ -9,6 +9,7 @@ arrays of the same readings must give the same estimate), and ``docs/api.md`` re
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -202,3 +203,34 @@ def test_experiment_readings_errors_are_named(paper):
         kincal.load_experiment(measured, readings={"D": np.zeros(51)})
     with pytest.raises(ConfigError, match=r"<experiment>:\d+: .*duplicate"):
         kincal.load_experiment("kincal_experiment: 1\nmachine: tsai_pkm\nmachine: tsai_pkm\n")
+
+
+# ----------------------------------------------------------------------------------- the reference page
+
+
+def generator():
+    spec = importlib.util.spec_from_file_location("make_api", REPO / "docs" / "make_api.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_api_reference_is_the_generators_output_and_names_every_public_name():
+    make_api = generator()
+    page = (REPO / "docs" / "api.md").read_text(encoding="utf-8")
+    assert page == make_api.api_page(), "docs/api.md is out of date: run python docs/make_api.py > docs/api.md"
+    for name in kincal.__all__:
+        assert f"### `kincal.{name}`" in page, name
+    for module, names in {**make_api.PLUGIN_API, **make_api.SERIAL_API}.items():
+        for name in names:
+            assert f"### `{module}.{name}`" in page, name
+    # what a plugin author needed help() for: the signatures with their defaults
+    assert "kincal.plugin.instrument.Option(key: str, kind: str, default: float" in page
+    assert "kincal.plugin.instrument.BlockReader(block: object, where: str, accepted: tuple[str, ...] | None)" in page
+    assert "kincal.Parameter(name: str, index: int, kind: str, tolerance: float" in page
+    assert "kincal.calibrate(urdf: str | Path, joints: Any, readings: Any = None, tip: str | None = None" in page
+
+
+def test_the_generator_runs_as_a_script():
+    done = subprocess.run([sys.executable, str(REPO / "docs" / "make_api.py")], capture_output=True, text=True, check=True, cwd=REPO)
+    assert done.stdout == (REPO / "docs" / "api.md").read_text(encoding="utf-8")
