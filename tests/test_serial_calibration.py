@@ -377,6 +377,8 @@ def test_calibrating_the_output_again_converges_to_the_same(arm, tmp_path):
             assert yaml.safe_load((out / "experiment.yaml").read_text())["machine"] == str((out / "inputs" / "arm6r.urdf").resolve())
             status = cli.main(["run", str(out / "experiment.yaml")])
             assert status == 0
+    with pytest.raises(MachineDefinitionError, match=r"--tip target: 'target' is kincal's target frame, which is re-estimated"):
+        load_serial(tmp_path / "first" / "arm6r_with_frames.urdf", "target")
     with pytest.raises(ConfigError, match=r"would overwrite the calibration's input arm6r\.urdf"):
         write_outputs(calibrate(tmp_path / "first" / "arm6r.urdf", csv, options=TRACKER), tmp_path / "first")
 

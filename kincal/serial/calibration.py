@@ -79,7 +79,8 @@ class IdentifiedParameter:
     Attributes:
         name: the parameter (``<joint>_tx`` ... ``_rz``, ``<joint>_offset``, ``mocap_instrument_x`` ...).
         value: the identified value, SI (0 when pruned).
-        sigma: its standard deviation, SI; None when pruned.
+        sigma: its standard deviation, SI: ``sqrt`` of the diagonal of the final estimate's
+            covariance ``s^2 (J^T W J)^-1`` (the posterior one with a prior); None when pruned.
         unit: ``m`` or ``rad``.
         status: ``kept``, ``unobservable``, ``correlated`` or ``excluded``.
     """
@@ -189,7 +190,12 @@ def load_serial(urdf: str | Path, tip: str | None = None) -> Machine:
         MachineDefinitionError, UnknownNameError: not a URDF, the tip is not one of its links, or a
             link is named like kincal's frames without being one.
     """
-    path, _ = robot_file(urdf)
+    path, removed = robot_file(urdf)
+    if tip in removed:
+        raise MachineDefinitionError(
+            f"--tip {tip}: '{tip}' is kincal's {tip} frame, which is re-estimated (removed from the robot); give the robot link that carries the target",
+            str(urdf) if not is_urdf_text(urdf) else "the URDF text",
+        )
     machine = load_machine(path, tool=tip)
     if machine.loops:
         raise MachineDefinitionError("kincal calibrate needs a serial chain; this machine has loop closures", str(path))
