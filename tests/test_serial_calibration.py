@@ -51,6 +51,7 @@ from kincal.model.kinematics import Kinematics
 from kincal.plugin.registration import register_target
 from kincal.report.results import results_document
 from kincal.serial.calibration import SerialCalibration, SerialOptions, calibrate, experiment_document, load_serial
+from kincal.serial.frames import read_frames
 from kincal.serial.outputs import calibrated_urdf_text, write_outputs
 
 ARM = MACHINES / "arm6r" / "arm6r.urdf"
@@ -325,6 +326,9 @@ def test_6r_held_out_error_within_noise_floor_and_pinocchio_agrees(arm, tmp_path
     assert (frames["frames"]["instrument"]["parent"], frames["frames"]["target"]["parent"]) == ("base_link", "tool0")
     for entry in frames["frames"].values():  # rpy and quaternion are the same rotation
         np.testing.assert_allclose(Rotation.from_euler("xyz", entry["rpy"]).as_matrix(), Rotation.from_quat(entry["quaternion_xyzw"]).as_matrix(), atol=1e-12)
+    read = read_frames(tmp_path / "calibrated" / "frames.yaml")  # and read back exactly
+    np.testing.assert_allclose(read["instrument"][1], np.linalg.inv(calibration.frames()[0]), atol=1e-15)
+    np.testing.assert_allclose(read["target"][1][:3, 3], calibration.frames()[1][:3, 3], atol=0)
     predicted, _ = predict(calibration, held.q)
     by_pinocchio = pinocchio_readings(urdf, machine.moving_joints, held.q, frames["frames"])
     assert np.max(np.abs(by_pinocchio - predicted)) < 1e-9
@@ -733,6 +737,18 @@ def test_fix_messages(arm, tmp_path):
         load_serial(taken, "tool0")
     with pytest.raises(MachineDefinitionError, match=r"expected a URDF file \(\*\.urdf\)"):
         load_serial(MACHINES / "tsai_pkm" / "tsai_pkm.yaml")
+
+
+@pytest.mark.parametrize("text, pattern", [
+    ("kincal_frames: 2\nframes: {}\n", r"f\.yaml: kincal_frames: .*2"),
+    ("kincal_frames: 1\nframes: {instrument: {parent: base_link, translation: [1, 2], quaternion_xyzw: [0, 0, 0, 1]}}\n",
+     r"f\.yaml: frames\.instrument: expected translation: \[x, y, z\] \(m\) and quaternion_xyzw"),
+    ("kincal_frames: 1\nframes: {target: {translation: [1, 2, 3], quaternion_xyzw: [0, 0, 0, 1]}}\n", r"f\.yaml: frames\.target\.parent: missing required key"),
+])
+def test_frames_file_errors_are_named(tmp_path, text, pattern):
+    (tmp_path / "f.yaml").write_text(text)
+    with pytest.raises(ConfigError, match=pattern):
+        read_frames(tmp_path / "f.yaml")
 
 
 @pytest.mark.parametrize("training_poses", [False, True])
