@@ -118,12 +118,12 @@ def test_lead_error_coefficients_are_in_metres_per_metre(hexapod, capsys, exampl
 @pytest.mark.parametrize(("kind", "variable_kind", "power", "unit", "scale", "label"), [
     ("length", "", 0, "m", 1e6, "µm"),
     ("length", "length", 1, "m/m", 1e6, "µm/m"),
-    ("length", "length", 2, "1/m", 1e6, "µm/m²"),
-    ("length", "length", 3, "1/m^2", 1e6, "µm/m³"),
-    ("angle", "length", 1, "rad/m", 180 / math.pi, "deg/m"),
-    ("angle", "length", 2, "rad/m^2", 180 / math.pi, "deg/m²"),
+    ("length", "length", 2, "m/m^2", 1e6, "µm/m²"),
+    ("length", "length", 3, "m/m^3", 1e6, "µm/m³"),
+    ("angle", "length", 1, "rad/m", 1e6, "µrad/m"),
+    ("angle", "length", 2, "rad/m^2", 1e6, "µrad/m²"),
     ("length", "angle", 1, "m/rad", 1e6 * math.pi / 180, "µm/deg"),
-    ("angle", "angle", 1, "rad/rad", 1.0, "deg/deg"),
+    ("angle", "angle", 1, "rad/rad", 1e6 * math.pi / 180, "µrad/deg"),
 ])
 def test_an_error_function_coefficient_is_per_unit_of_its_variable(kind, variable_kind, power, unit, scale, label):
     """c_k of (x - x0)^k: unit(deviation) / unit(x)^k in SI (results.json), and read per metre or per degree."""

@@ -167,7 +167,8 @@ def serial_page() -> str:
 
 @pytest.mark.parametrize(("value", "unit", "expected"), [
     (5e-5, "m", (50.0, "µm")), (0.01 * DEG, "rad", (0.01, "deg")), (2e-6, "1", (2.0, "ppm")), (2e-6, "ratio", (2.0, "ppm")),
-    (3e-6, "m/m", (3.0, "µm/m")), (0.5, "1/m", (0.5, "1/m")), (DEG, "rad/m", (1.0, "deg/m")), (7.0, "N", (7.0, "N")),
+    (3e-6, "m/m", (3.0, "µm/m")), (3e-6, "m/m^2", (3.0, "µm/m²")), (5e-5, "rad/m", (50.0, "µrad/m")),
+    (1e-5, "m/rad", (0.17453292519943295, "µm/deg")), (7.0, "N", (7.0, "N")), (0.5, "1/m", (5e5, "ppm/m")),
 ])
 def test_display_converts_si_to_the_units_a_person_reads(value, unit, expected):
     shown, label = display(value, unit)

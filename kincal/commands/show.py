@@ -47,12 +47,12 @@ def run(args: argparse.Namespace) -> int:
     effects = error_effects(kinematics)
     print(f"\nerror sources ({len(machine.parameters)}); effect: the largest tool translation (µm) and rotation (µrad) "
           f"each causes at its tolerance, over {effects.sampling}")
-    print(f"  {'#':>3}  {'name':<24} {'joint.component':<28} {'tolerance':>15} {'effect µm':>10} {'µrad':>8}  nc  pref  meaning")
+    print(f"  {'#':>3}  {'name':<24} {'joint.component':<28} {'tolerance':>18} {'effect µm':>10} {'µrad':>8}  nc  pref  meaning")
     components = {term.parameter: f"{term.joint}.{term.component}" for term in machine.error_terms}
     for i, p in enumerate(machine.parameters):
         scale, unit = parameter_display(p)
         moved, turned = (_rounded(v * 1e6) for v in (effects.translation[i], effects.rotation[i]))
-        print(f"  {p.index:>3}  {p.name:<24} {components[i]:<28} {p.tolerance * scale:>8.4g} {unit:<6} {moved:>10.3g} "
+        print(f"  {p.index:>3}  {p.name:<24} {components[i]:<28} {p.tolerance * scale:>8.4g} {unit:<9} {moved:>10.3g} "
               f"{turned:>8.3g}  {'x' if p.nc else ' ':>2}  {'x' if p.preferred else ' ':>4}  {p.meaning}")
     return 0
 

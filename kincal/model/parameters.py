@@ -50,19 +50,15 @@ class Parameter:
     def unit(self) -> str:
         """The SI unit of the value: ``m``, ``rad`` or ``1``; for an EF coefficient, per unit of ``x^k``.
 
-        ``unit(kind) / unit(x)^k``, written ``m/m`` (a lead error), ``rad/m`` (a pitch per metre
-        of travel), ``m/rad``; with ``k >= 2`` and equal units the quotient is reduced:
-        ``m/m^2 = 1/m``, ``m/m^3 = 1/m^2``.
+        ``unit(kind) / unit(x)^k``, never reduced, so the numerator always names the kind:
+        ``m/m`` (a lead error), ``m/m^2`` (a quadratic straightness), ``rad/m`` (a pitch per metre
+        of travel), ``rad/m^2``, ``m/rad``, ``rad/rad``.
         """
         unit = SI_UNIT[self.kind]
         if not self.power:
             return unit
         per = SI_UNIT[self.variable_kind]
-        if self.power == 1:
-            return f"{unit}/{per}"
-        if unit == per:
-            return f"1/{per}" + (f"^{self.power - 1}" if self.power > 2 else "")
-        return f"{unit}/{per}^{self.power}"
+        return f"{unit}/{per}" + (f"^{self.power}" if self.power > 1 else "")
 
 
 def component_kind(component: str, joint_type: str) -> str:

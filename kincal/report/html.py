@@ -10,7 +10,8 @@ and instrument. The page is rendered by the jinja2 template
 document is escaped. Optional keys may be missing; their sections are then left out.
 
 Units a person reads: lengths in µm (mm for residuals of 1 mm or more), angles in degrees
-(orientation residuals in mrad), ratios in ppm (:func:`display`).
+(orientation residuals in mrad), ratios in ppm, error-function coefficients per metre or degree
+of their variable (µm/m, µrad/m; :func:`display`).
 """
 
 from __future__ import annotations
@@ -31,28 +32,19 @@ from kincal.report.figures import (
     setup_groups,
     singular_values_png,
 )
+from kincal.report.units import unit_display
 
 REPORT_MARKER = "<!-- written by kincal: calibration report -->"
 """The second line of every report.html kincal writes (an existing file without it is never replaced)."""
 COMMAND_TITLES = {"run": "kincal run", "identify": "kincal identify", "calibrate": "kincal calibrate", "compensate": "kincal compensate",
                   "plan": "kincal plan", "design": "kincal design", "montecarlo": "kincal montecarlo"}
 
-_DISPLAY_UNITS: dict[str, tuple[float, str]] = {
-    "m": (1e6, "µm"),
-    "rad": (180.0 / math.pi, "deg"),
-    "1": (1e6, "ppm"),
-    "ratio": (1e6, "ppm"),
-    "m/m": (1e6, "µm/m"),
-    "1/m": (1.0, "1/m"),
-    "rad/m": (180.0 / math.pi, "deg/m"),
-}
-
-
 def display(value: float | None, unit: str) -> tuple[float | None, str]:
-    """``value`` (SI, in ``unit``) in the unit a person reads, with that unit's label.
+    """``value`` (SI, in ``unit``) in the unit a person reads, with that unit's label: ``shown = value · scale``.
 
-    ``m`` → µm, ``rad`` → deg, ``1`` or ``ratio`` → ppm, ``m/m`` → µm/m, ``1/m`` → 1/m,
-    ``rad/m`` → deg/m; any other unit is returned unchanged: ``shown = value · scale``.
+    ``m`` → µm, ``rad`` → deg, ``1`` or ``ratio`` → ppm; an error-function coefficient per unit
+    of its variable ``m/m`` → µm/m, ``m/m^2`` → µm/m², ``rad/m`` → µrad/m, ``m/rad`` → µm/deg
+    (:func:`kincal.report.units.unit_display`); any other unit is returned unchanged.
 
     Args:
         value: the SI value, or None (returned as None).
@@ -61,7 +53,7 @@ def display(value: float | None, unit: str) -> tuple[float | None, str]:
     Returns:
         ``(shown, label)``.
     """
-    scale, label = _DISPLAY_UNITS.get(unit, (1.0, unit))
+    scale, label = unit_display(unit)
     if value is None:
         return None, label
     return value * scale, label

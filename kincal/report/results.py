@@ -256,7 +256,7 @@ def format_table(result: Identification) -> str:
     lines.append(f"kept ({len(kept)}): {', '.join(str(parameters[j].index) for j in kept)}")
     has_truth = result.true_values is not None
     lines.append("")
-    header = f"  {'ES':>3}  {'name':<22} {'unit':<6} {'identified':>13} {'± sigma':>11} {'linear LS':>13}" + (f" {'true':>11}" if has_truth else "")
+    header = f"  {'ES':>3}  {'name':<22} {'unit':<8} {'identified':>13} {'± sigma':>11} {'linear LS':>13}" + (f" {'true':>11}" if has_truth else "")
     lines += [header, "  " + "-" * (len(header) - 2)]
     largest_other = 0.0
     for position, j in enumerate(kept):
@@ -264,7 +264,7 @@ def format_table(result: Identification) -> str:
         scale, unit = parameter_display(p)
         true = result.true_values[j] if has_truth else None
         lines.append(
-            f"  {p.index:>3}  {p.name:<22} {unit:<6} {_show(result.final.values[position], p):>13} "
+            f"  {p.index:>3}  {p.name:<22} {unit:<8} {_show(result.final.values[position], p):>13} "
             f"{_show(result.final.sigma[position], p):>11} {_show(result.linear.values[position], p):>13}"
             + (f" {_show(true, p):>11}" if has_truth else "")
         )

@@ -1,7 +1,9 @@
 """The units a person reads: µm for lengths, degrees for angles, ppm for ratios.
 
-An error-function coefficient ``c_k`` of ``(x - x0)^k`` is per unit of ``x^k``: µm/m (a lead
-error), µm/m² (a quadratic straightness), deg/m (a pitch per metre of travel), µm/deg.
+An error-function coefficient ``c_k`` of ``(x - x0)^k`` is per unit of ``x^k`` (SI unit
+``m/m^k``, ``rad/m^k``, ``m/rad^k``, :attr:`Parameter.unit`) and is read per metre or per degree
+of its variable, its numerator in the unit of a small error: µm/m (a lead error), µm/m² (a
+quadratic straightness), µrad/m (a pitch per metre of travel), µm/deg.
 """
 
 from __future__ import annotations
@@ -10,21 +12,35 @@ import math
 
 from kincal.model.parameters import Parameter
 
-DISPLAY = {"length": (1e6, "µm"), "angle": (180.0 / math.pi, "deg"), "ratio": (1e6, "ppm")}
-VARIABLE_DISPLAY = {"length": (1.0, "m"), "angle": (180.0 / math.pi, "deg")}
+DISPLAY = {"m": (1e6, "µm"), "rad": (180.0 / math.pi, "deg"), "1": (1e6, "ppm"), "ratio": (1e6, "ppm")}
+"""How an SI value that is not per unit of a variable is shown (``ratio``: the spelling of kincal-results 1)."""
+COEFFICIENT_DISPLAY = {"m": (1e6, "µm"), "rad": (1e6, "µrad"), "1": (1e6, "ppm")}
+"""How the numerator of an EF coefficient is shown: µm, µrad, ppm (per metre, a degree would be too coarse)."""
+VARIABLE_DISPLAY = {"m": (1.0, "m"), "rad": (180.0 / math.pi, "deg")}
 """How the variable ``x`` of an EF coefficient is shown: per metre, per degree."""
 SUPERSCRIPTS = {1: "", 2: "²", 3: "³"}
 
 
-def parameter_display(parameter: Parameter) -> tuple[float, str]:
-    """The scale from a parameter's SI value to the unit a person reads, and that unit's label.
+def unit_display(unit: str) -> tuple[float, str]:
+    """The scale from a value in the SI ``unit`` to the unit a person reads, and that unit's label.
 
-    ``scale = scale(kind) / scale(x)^k`` for an EF coefficient ``c_k`` (``k`` =
-    :attr:`Parameter.power`): a lead error of 2e-5 m/m reads 20 µm/m, a pitch of 1e-4 rad/m
-    0.00573 deg/m, a coefficient of 1e-5 m/rad 0.1745 µm/deg.
+    ``unit`` is an ``error_sources[].unit`` string: ``U`` or ``U/V`` or ``U/V^k`` with ``U`` in
+    ``m rad 1`` and ``V`` in ``m rad``. ``scale = scale(U) / scale(V)^k``: a lead error of 2e-5 m/m
+    reads 20 µm/m, a pitch of 5e-5 rad/m 50 µrad/m, 1e-5 m/rad 0.1745 µm/deg. Any other unit is
+    shown as it is (scale 1).
     """
-    scale, label = DISPLAY[parameter.kind]
-    if not parameter.power:
-        return scale, label
-    per_scale, per_label = VARIABLE_DISPLAY[parameter.variable_kind]
-    return scale / per_scale**parameter.power, f"{label}/{per_label}{SUPERSCRIPTS.get(parameter.power, f'^{parameter.power}')}"
+    if unit in DISPLAY:
+        return DISPLAY[unit]
+    numerator, _, denominator = unit.partition("/")
+    variable, _, power_text = denominator.partition("^")
+    power = int(power_text) if power_text.isdigit() else 1 if not power_text else 0
+    if numerator not in COEFFICIENT_DISPLAY or variable not in VARIABLE_DISPLAY or power < 1:
+        return 1.0, unit
+    scale, label = COEFFICIENT_DISPLAY[numerator]
+    per_scale, per_label = VARIABLE_DISPLAY[variable]
+    return scale / per_scale**power, f"{label}/{per_label}{SUPERSCRIPTS.get(power, f'^{power}')}"
+
+
+def parameter_display(parameter: Parameter) -> tuple[float, str]:
+    """:func:`unit_display` of the parameter's SI unit (:attr:`Parameter.unit`)."""
+    return unit_display(parameter.unit)
