@@ -227,14 +227,14 @@ def plan_summary_lines(plan: Plan) -> list[str]:
 def _sigma_table(parameters: list[Parameter], kept: list[int], sigma: np.ndarray, ratio: np.ndarray,
                  user: dict[str, tuple[float | None, str]] | None = None) -> list[str]:
     """Per kept ES: tolerance, predicted sigma, sigma / tolerance, pinned; with ``user``, the user's plan's sigma and the ratio."""
-    header = f"  {'ES':>3}  {'name':<22} {'unit':<6} {'tolerance':>10} {'predicted σ':>12} {'σ/tol':>7}  pinned"
+    header = f"  {'ES':>3}  {'name':<22} {'unit':<8} {'tolerance':>10} {'predicted σ':>12} {'σ/tol':>7}  pinned"
     if user is not None:
         header += f" {'your plan σ':>12} {'design/plan':>11}"
     lines = [header, "  " + "-" * (len(header) - 2)]
     for j in kept:
         p = parameters[j]
         _, unit = parameter_display(p)
-        line = (f"  {p.index:>3}  {p.name:<22} {unit:<6} {_shown(p.tolerance, p):>10} {_shown(float(sigma[j]), p):>12} "
+        line = (f"  {p.index:>3}  {p.name:<22} {unit:<8} {_shown(p.tolerance, p):>10} {_shown(float(sigma[j]), p):>12} "
                 f"{ratio[j]:>7.3f}  {'yes' if ratio[j] < PINNED_RATIO else 'NO':>6}")
         if user is not None:
             mine, status = user.get(p.name, (None, None))
