@@ -89,13 +89,10 @@ class JointMeasurements:
 
 
 def quaternion_matrix(quaternions: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) ``(x, y, z, w)``."""
-    x, y, z, w = np.moveaxis(np.asarray(quaternions, dtype=float), -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=-1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=-1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=-1),
-    ], axis=-2)
+    """Rotation matrices (N, 3, 3) of unit quaternions (N, 4) ``(x, y, z, w)``: scipy's ``Rotation.from_quat`` (scalar last)."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(np.asarray(quaternions, dtype=float).reshape(-1, 4)).as_matrix()
 
 
 def matrix_quaternion(rotations: np.ndarray) -> np.ndarray:

@@ -1,5 +1,8 @@
 """Rigid transforms for CasADi graphs and for numpy, in one place.
 
+The CasADi side is written out (its entries are symbols); the numpy side is scipy's
+``scipy.spatial.transform.Rotation``, imported where used.
+
 A pose is kept as a pair ``(R, p)``: the rotation matrix and the origin, both in the parent
 frame. ``compose((R1, p1), (R2, p2)) = (R1 R2, p1 + R1 p2)``.
 """
@@ -62,24 +65,18 @@ def skew_numpy(w: np.ndarray) -> np.ndarray:
 
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """URDF's ``rpy``: ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    """URDF's ``rpy``: ``R = Rz(yaw) Ry(pitch) Rx(roll)``, fixed axes x, y, z: scipy's extrinsic ``xyz`` Euler angles."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_euler("xyz", [roll, pitch, yaw]).as_matrix()
 
 
 def rotation_error(r_a: np.ndarray, r_b: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis · angle) taking ``r_a`` to ``r_b``, in the base frame: ``exp([w]x) r_a = r_b``.
+    """Rotation vector (axis · angle, ``|w| <= pi``) taking ``r_a`` to ``r_b``, in the base frame: ``exp([w]x) r_a = r_b``.
 
-    Works on stacks (..., 3, 3).
+    ``w = log(r_b r_a^T)``, scipy's ``Rotation.as_rotvec``. Works on stacks (..., 3, 3), broadcast.
     """
-    m = r_b @ np.swapaxes(r_a, -1, -2)
-    w = 0.5 * np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], axis=-1)
-    s = np.linalg.norm(w, axis=-1, keepdims=True)
-    c = 0.5 * (np.trace(m, axis1=-2, axis2=-1)[..., None] - 1.0)
-    angle = np.arctan2(s, c)
-    scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 1.0)
-    return w * scale
+    from scipy.spatial.transform import Rotation
+
+    m = np.asarray(r_b, dtype=float) @ np.swapaxes(np.asarray(r_a, dtype=float), -1, -2)
+    return Rotation.from_matrix(m.reshape(-1, 3, 3)).as_rotvec().reshape(m.shape[:-2] + (3,))

@@ -7,33 +7,48 @@ the machine, turned by any angle), so both are found in closed form before the f
 (:meth:`kincal.plugin.instrument.Instrument.register`), which then estimates small errors
 about them:
 
-- Kabsch/Horn between the nominal tip points ``p_i + R_i t`` and the measured points gives
+- Kabsch/Horn (scipy's ``Rotation.align_vectors``) between the nominal tip points ``p_i + R_i t`` and the measured points gives
   ``R_IB``; then ``(p_IB, t)`` by linear least squares (``m_i = p_IB + R_IB p_i + R_IB R_i t``);
   alternated a few times;
-- for full poses ``R_TG`` is the rotation average of ``R_i^T R_IB^T R_mi``.
+- for full poses ``R_TG`` is the rotation average (scipy's ``Rotation.mean``, the chordal L2 mean)
+  of ``R_i^T R_IB^T R_mi``.
 
 Units: SI (m, rad).
 """
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 
 def kabsch(source: np.ndarray, destination: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The rigid motion ``(R, p)`` minimising ``sum |destination_i - R source_i - p|^2`` (Kabsch/Horn)."""
+    """The rigid motion ``(R, p)`` minimising ``sum |destination_i - R source_i - p|^2`` (Kabsch/Horn).
+
+    ``p = mean(destination) - R mean(source)``; ``R`` is scipy's ``Rotation.align_vectors(a, b)``,
+    which turns the centred ``b = source`` onto ``a = destination`` and is a proper rotation
+    (``det R = +1``, never a reflection). Points that do not fix a rotation (fewer than three
+    distinct ones, or all on a line) give one of the rotations that fit, silently: the fit then
+    finds the instrument frame's remaining freedom unobservable.
+    """
+    from scipy.spatial.transform import Rotation
+
     a_mean, b_mean = source.mean(axis=0), destination.mean(axis=0)
-    h = (source - a_mean).T @ (destination - b_mean)
-    u, _, vt = np.linalg.svd(h)
-    d = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
-    rotation = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    with warnings.catch_warnings():  # "optimal rotation is not uniquely or poorly defined": see above
+        warnings.simplefilter("ignore", UserWarning)
+        rotation = Rotation.align_vectors(destination - b_mean, source - a_mean)[0].as_matrix()
     return rotation, b_mean - rotation @ a_mean
 
 
-def project_rotation(matrix: np.ndarray) -> np.ndarray:
-    """The rotation nearest to a 3x3 matrix (Frobenius norm)."""
-    u, _, vt = np.linalg.svd(matrix)
-    return u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt)) or 1.0]) @ vt
+def mean_rotation(rotations: np.ndarray) -> np.ndarray:
+    """The chordal L2 mean of rotations (N, 3, 3): ``argmin_R sum |R - R_i|_F^2``, scipy's ``Rotation.mean``.
+
+    It is also the rotation nearest (Frobenius) to ``sum R_i``, the projection of the sum onto SO(3).
+    """
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(rotations).mean().as_matrix()
 
 
 def register_target(
@@ -69,5 +84,5 @@ def register_target(
     target = np.eye(4)
     target[:3, 3] = offset
     if rotations is not None:
-        target[:3, :3] = project_rotation(np.sum(np.swapaxes(r, 1, 2) @ rotation.T @ rotations, axis=0))
+        target[:3, :3] = mean_rotation(np.swapaxes(r, 1, 2) @ rotation.T @ rotations)
     return instrument, target
