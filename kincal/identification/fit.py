@@ -19,9 +19,13 @@ With ``e = [e_machine; e_instrument]``, ``M`` at the nominal machine, ``W = diag
 
 With ``select = cv`` the correlation tolerance of step 2 is first chosen by cross-validation
 (:func:`kincal.identification.validation.select_tolerance`), by least squares whatever the
-loss: a robust loss then rejects the outliers of the selected model, which is better
-determined than the full one (with so few readings that the full model is barely determined,
-the reading it fits worst may be the one that pins it, not an outlier).
+loss. With a robust loss too, step 5 rejects the outliers of the selected model, and the same
+cross-validation (same folds, every sample scored) then decides whether to keep the rejection:
+the selected model fitted without those samples must predict every held-out reading, theirs
+included, better than fitted with them (``Fit.rejection``), else they are kept. With so few
+readings that the model is barely determined, the samples it fits worst may be the ones that
+pin it, not outliers: on TIAGo's 37 postures, rejecting a posture that pins the model made the
+prediction of the others up to 4 mm worse.
 
 With ``prior = tolerance`` steps 3 and 4 are maximum a posteriori estimates: each kept ES has a
 zero-mean Gaussian prior of standard deviation ``prior_scale · tolerance``, so what the readings
@@ -47,7 +51,7 @@ ROBUST_ROUNDS = 5
 """Robust solves, each with the scale of the previous one's residuals."""
 
 ToleranceChooser = Callable[..., tuple[float, dict[float, float]]]
-"""``(model, observed, sigma, options, matrix, nominal, exclude, train_on_excluded=False) -> (tolerance, scores)``."""
+"""``(model, observed, sigma, options, matrix, nominal, untrained=None, grid=SELECT_GRID) -> (tolerance, scores)``."""
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,9 @@ class Fit:
         inliers: (samples,) the samples used (all, unless a robust loss rejected some).
         robust_scale: with a robust loss, ``σ̂`` of the weighted residuals, else None.
         selection: with ``select = cv``, the cross-validated score of each tolerance tried.
+        rejection: with ``select = cv`` and a robust loss that rejected samples, the
+            cross-validated score of the selected model fitted with them (``kept``) and without
+            them (``rejected``); they are rejected only if that scores lower.
     """
 
     options: FitOptions
@@ -78,6 +85,7 @@ class Fit:
     inliers: np.ndarray
     robust_scale: float | None = None
     selection: dict[float, float] | None = None
+    rejection: dict[str, float] | None = None
 
     @property
     def kept(self) -> list[int]:
@@ -235,8 +243,7 @@ def fit(
     """
     selection = None
     if options.select == "cv" and options.parameters != "none" and choose_tolerance is not None:
-        # least squares for the selection: a robust loss then rejects outliers of the selected, better determined model
-        tolerance, selection = choose_tolerance(model, observed, sigma, replace(options, loss="linear"), matrix, nominal, None)
+        tolerance, selection = choose_tolerance(model, observed, sigma, replace(options, loss="linear"), matrix, nominal)
         options = replace(options, correlation_tolerance=tolerance, select="none")
     every_row = np.arange(len(observed))
     instrument = candidate_columns(model, "none")
@@ -251,10 +258,17 @@ def fit(
     pruning = _prune(matrix, sigma, model, candidates, options, hints, f"not in the '{options.parameters}' parameter set")
     kept = pruning.kept
     linear, final = _solve(model, observed, sigma, nominal, matrix, kept, every_row, options)
-    inliers, scale = np.ones(model.sample_count, dtype=bool), None
+    inliers, scale, rejection = np.ones(model.sample_count, dtype=bool), None, None
     if options.loss != "linear" and kept:
         inliers, scale = _robust_inliers(model, observed, sigma, kept, final.values, options)
+    if selection is not None and choose_tolerance is not None and not inliers.all():
+        # does fitting without them predict every reading better, on the selection's folds? (both least squares)
+        least = replace(options, loss="linear")
+        rejecting = choose_tolerance(model, observed, sigma, least, matrix, nominal, ~inliers, (options.correlation_tolerance,))[1]
+        rejection = {"kept": selection[options.correlation_tolerance], "rejected": rejecting[options.correlation_tolerance]}
+        if not rejection["rejected"] < rejection["kept"]:
+            inliers = np.ones(model.sample_count, dtype=bool)
     if not inliers.all():
         rows = np.flatnonzero(inliers[model.row_sample])
         linear, final = _solve(model, observed, sigma, nominal, matrix, kept, rows, options)
-    return Fit(options, candidates, pruning, linear, final, before, before_kept, inliers, scale, selection)
+    return Fit(options, candidates, pruning, linear, final, before, before_kept, inliers, scale, selection, rejection)

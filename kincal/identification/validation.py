@@ -141,32 +141,29 @@ def _held_out_sizes(
 
 def select_tolerance(
     model: MeasurementModel, observed: np.ndarray, sigma: np.ndarray, options: FitOptions, matrix: np.ndarray, nominal: np.ndarray,
-    exclude: np.ndarray | None = None, grid: Sequence[float] = SELECT_GRID, folds: int = SELECT_FOLDS, seed: int = 1,
-    train_on_excluded: bool = False,
+    untrained: np.ndarray | None = None, grid: Sequence[float] = SELECT_GRID, folds: int = SELECT_FOLDS, seed: int = 1,
 ) -> tuple[float, dict[float, float]]:
     """The pruning tolerance of ``grid`` with the smallest cross-validated weighted residual.
 
     Each tolerance is scored by ``folds``-fold cross-validation: ``sqrt(mean (r/σ)^2)`` of the
-    held-out readings. A tolerance for which a fold cannot be fitted scores infinity. With
-    ``exclude`` (the outliers a robust fit of all readings rejected) those samples are not
-    scored, and are not trained on either unless ``train_on_excluded``; the folds are fitted by
-    least squares: every tolerance is judged on the same readings, not on what each fold's
-    robust fit happened to reject.
+    held-out readings of every sample. A tolerance for which a fold cannot be fitted scores
+    infinity. With ``untrained`` (a mask (samples,): a robust fit's outliers) those samples are
+    never trained on but still scored, on the same folds: the score then says whether fitting
+    without them predicts every reading, theirs included, better than fitting with them.
 
     Raises:
         IdentifiabilityError: no tolerance could be fitted on every fold.
     """
-    base = replace(options, select="none", loss="linear" if exclude is not None else options.loss)
-    usable = _usable(model, exclude)
-    trainable = np.arange(model.sample_count) if train_on_excluded else usable
-    parts = [usable[part] for part in fold_indices(len(usable), min(folds, len(usable)), seed)]
+    base = replace(options, select="none")
+    every = np.arange(model.sample_count) if untrained is None else np.flatnonzero(~untrained)
+    parts = fold_indices(model.sample_count, min(folds, model.sample_count), seed)
     scores: dict[float, float] = {}
     for tolerance in grid:
         trial = replace(base, correlation_tolerance=tolerance)
         total, count = 0.0, 0
         try:
             for held in parts:
-                _, weighted, _, _ = _held_out_sizes(model, observed, sigma, trial, matrix, nominal, np.setdiff1d(trainable, held), held)
+                _, weighted, _, _ = _held_out_sizes(model, observed, sigma, trial, matrix, nominal, np.setdiff1d(every, held), held)
                 total += float(weighted @ weighted)
                 count += weighted.size
             scores[tolerance] = math.sqrt(total / count)
