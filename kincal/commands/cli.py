@@ -18,7 +18,7 @@ from pathlib import Path
 from kincal.errors import KincalError
 from kincal.files.output_files import WRITTEN
 
-COMMANDS = ("machines", "show", "tolerance", "eij", "plugins", "plan", "design", "montecarlo", "run", "identify", "compensate", "calibrate")
+COMMANDS = ("machines", "show", "tolerance", "eij", "plugins", "plan", "design", "montecarlo", "run", "identify", "compensate", "calibrate", "predict")
 
 
 def build_parser() -> argparse.ArgumentParser:
