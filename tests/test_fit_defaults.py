@@ -103,8 +103,15 @@ def test_the_prior_is_reported_beside_the_parameter_sets(tmp_path, capsys):
 
 
 @needs_tiago
-def test_robust_loss_and_selection_together_are_no_worse_than_either_alone(tiago_default):
-    """5-fold (leave-one-out figures are in the issue note: they take minutes): the combined option keeps what helps."""
+@pytest.mark.parametrize("folds", [37, 5])
+def test_robust_loss_and_selection_together_are_no_worse_than_either_alone(tiago_default, folds):
+    """Leave-one-out (37 folds, about 4 minutes) and 5-fold, as benchmarks/bench_fit_options.py: the combined option keeps what helps.
+
+    Inside each fold the robust loss's rejection is kept only when the selected model fitted
+    without the rejected postures predicts better on the selection's own folds; rejecting a
+    posture that pins the model is then refused (leaving out posture 19, 0-based, the robust fit
+    rejects postures 6 and 7 and mispredicts 19 by 12.3 mm, against 8.3 mm when they are kept).
+    """
     result = tiago_default
     full = dataclasses.replace(result.options, parameters="full", prior="none")
     candidates = {
@@ -112,9 +119,11 @@ def test_robust_loss_and_selection_together_are_no_worse_than_either_alone(tiago
         "huber": ("huber", dataclasses.replace(full, loss="huber")),
         "both": ("select cv + huber", dataclasses.replace(full, select="cv", loss="huber")),
     }
-    cv = cross_validation(result.model, result.observed, result.sigma, result.matrix, result.nominal, candidates, 5, seed=0)
+    cv = cross_validation(result.model, result.observed, result.sigma, result.matrix, result.nominal, candidates, folds, seed=0)
     rms = {name: entry["rms"] for name, entry in cv.results.items()}
-    assert rms["both"] <= 1.01 * min(rms["select"], rms["huber"]), rms
+    assert rms["both"] <= min(rms["select"], rms["huber"]), rms
+    if folds == 37:  # docs/fitting.md's figures
+        assert (rms["select"], rms["huber"], rms["both"]) == pytest.approx((3.502e-3, 5.476e-3, 3.465e-3), rel=2e-3)
 
 
 # ----------------------------------------------------------------------------- plenty of readings: nothing lost
