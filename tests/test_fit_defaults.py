@@ -126,6 +126,18 @@ def test_robust_loss_and_selection_together_are_no_worse_than_either_alone(tiago
         assert (rms["select"], rms["huber"], rms["both"]) == pytest.approx((3.502e-3, 5.476e-3, 3.465e-3), rel=2e-3)
 
 
+def test_with_select_cv_real_outliers_are_still_rejected(arm, tmp_path):  # noqa: F811
+    """Rows that lost the beam (3, 2 and 0.5 mm off, 15 µm noise): the selection's folds confirm the rejection."""
+    machine, _ = arm
+    errors = realistic_errors(machine)
+    shifts = [(4, np.array([3e-3, 0, 0])), (17, np.array([0, -2e-3, 1e-3])), (30, np.array([0, 0, 0.5e-3]))]
+    train, held = simulated(arm, 40, 41, errors, outliers=shifts), simulated(arm, 40, 42, errors)
+    options = dataclasses.replace(TRACKER, fit=dataclasses.replace(TRACKER.fit, parameters="full", select="cv", loss="huber"))
+    result = calibrated(tmp_path, machine, train, options, held=held).identification
+    assert [result.lines[k] for k in result.rejected_samples] == [row + 3 for row, _ in shifts]  # a comment, the header, the rows
+    assert result.validation.after["rms"] < 1.5 * 15e-6 * np.sqrt(3.0)
+
+
 # ----------------------------------------------------------------------------- plenty of readings: nothing lost
 
 
