@@ -49,6 +49,19 @@ def test_predicted_positions_scatter_about_the_true_robot_as_their_sigma_says(ar
     np.testing.assert_allclose(training.positions.reshape(-1), result.model.readings(result.values()), atol=1e-12)
 
 
+def test_pose_readings_predict_the_position_of_the_target(arm, tmp_path):
+    """A rigid body of markers (full poses): the predicted position is the target's, as honest."""
+    machine, kinematics = arm
+    errors = realistic_errors(machine)
+    train = write_readings(tmp_path / "poses.csv", machine, simulated(arm, 40, 61, errors, full_pose=True))
+    result = calibrate(ARM, train, "tool0", TRACKER).identification
+    assert result.experiment.setups[0].instrument.name == "motion_capture_pose"
+    q = random_postures(machine, 300, 62)
+    prediction = predict(result, joints=q)
+    truth = true_readings(kinematics, q, errors, full_pose=True)[:, :3, 3]
+    assert 0.5 < np.mean(((prediction.positions - truth) / prediction.sigma) ** 2) < 2.0
+
+
 def test_sigma_is_the_propagation_of_the_covariance_by_central_differences_and_monte_carlo(arm, calibration):
     machine, _ = arm
     _, _, result = calibration
