@@ -135,6 +135,16 @@ def test_kincal_predict_writes_positions_and_sigma(arm, calibration, calibrated_
     np.testing.assert_allclose(table[:, 8], expected.radius * 1e6, rtol=1e-3)
     status, _, err = run_cli(capsys, "predict", str(calibrated_folder / "experiment.yaml"), str(poses), "--out", str(out))
     assert status == 0, err  # its own file is replaced
+    # tool poses (x,y,z,rx,ry,rz), with the joint columns of a command file as the start of the inverse kinematics
+    task = result.kinematics.task_coordinates(result.kinematics.tool_pose(q))
+    by_pose = tmp_path / "poses.csv"
+    by_pose.write_text(",".join([*machine.task, *machine.actuated]) + "\n"
+                       + "\n".join(",".join(repr(float(v)) for v in [*t, *row]) for t, row in zip(task, q + 0.01)) + "\n")
+    status, text, err = run_cli(capsys, "predict", str(calibrated_folder / "experiment.yaml"), str(by_pose), "--out", str(tmp_path / "p2.csv"))
+    assert status == 0, err
+    lines = (tmp_path / "p2.csv").read_text().splitlines()
+    table = np.array([[float(v) for v in line.split(",")] for line in lines[lines.index(",".join(PREDICTION_COLUMNS)) + 1:]])
+    np.testing.assert_allclose(table[:, 1:4], expected.positions, atol=1e-9)
 
 
 @pytest.mark.parametrize("content, message", [
