@@ -103,8 +103,15 @@ def test_the_prior_is_reported_beside_the_parameter_sets(tmp_path, capsys):
 
 
 @needs_tiago
-def test_robust_loss_and_selection_together_are_no_worse_than_either_alone(tiago_default):
-    """5-fold (leave-one-out figures are in the issue note: they take minutes): the combined option keeps what helps."""
+@pytest.mark.parametrize("folds", [37, 5])
+def test_robust_loss_and_selection_together_are_no_worse_than_either_alone(tiago_default, folds):
+    """Leave-one-out (37 folds, about 4 minutes) and 5-fold, as benchmarks/bench_fit_options.py: the combined option keeps what helps.
+
+    Inside each fold the robust loss's rejection is kept only when the selected model fitted
+    without the rejected postures predicts better on the selection's own folds; rejecting a
+    posture that pins the model is then refused (leaving out posture 19, 0-based, the robust fit
+    rejects postures 6 and 7 and mispredicts 19 by 12.3 mm, against 8.3 mm when they are kept).
+    """
     result = tiago_default
     full = dataclasses.replace(result.options, parameters="full", prior="none")
     candidates = {
@@ -112,9 +119,23 @@ def test_robust_loss_and_selection_together_are_no_worse_than_either_alone(tiago
         "huber": ("huber", dataclasses.replace(full, loss="huber")),
         "both": ("select cv + huber", dataclasses.replace(full, select="cv", loss="huber")),
     }
-    cv = cross_validation(result.model, result.observed, result.sigma, result.matrix, result.nominal, candidates, 5, seed=0)
+    cv = cross_validation(result.model, result.observed, result.sigma, result.matrix, result.nominal, candidates, folds, seed=0)
     rms = {name: entry["rms"] for name, entry in cv.results.items()}
-    assert rms["both"] <= 1.01 * min(rms["select"], rms["huber"]), rms
+    assert rms["both"] <= min(rms["select"], rms["huber"]), rms
+    if folds == 37:  # docs/fitting.md's figures
+        assert (rms["select"], rms["huber"], rms["both"]) == pytest.approx((3.502e-3, 5.476e-3, 3.465e-3), rel=2e-3)
+
+
+def test_with_select_cv_real_outliers_are_still_rejected(arm, tmp_path):  # noqa: F811
+    """Rows that lost the beam (3, 2 and 0.5 mm off, 15 µm noise): the selection's folds confirm the rejection."""
+    machine, _ = arm
+    errors = realistic_errors(machine)
+    shifts = [(4, np.array([3e-3, 0, 0])), (17, np.array([0, -2e-3, 1e-3])), (30, np.array([0, 0, 0.5e-3]))]
+    train, held = simulated(arm, 40, 41, errors, outliers=shifts), simulated(arm, 40, 42, errors)
+    options = dataclasses.replace(TRACKER, fit=dataclasses.replace(TRACKER.fit, parameters="full", select="cv", loss="huber"))
+    result = calibrated(tmp_path, machine, train, options, held=held).identification
+    assert [result.lines[k] for k in result.rejected_samples] == [row + 3 for row, _ in shifts]  # a comment, the header, the rows
+    assert result.validation.after["rms"] < 1.5 * 15e-6 * np.sqrt(3.0)
 
 
 # ----------------------------------------------------------------------------- plenty of readings: nothing lost
