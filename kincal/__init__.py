@@ -4,43 +4,50 @@ The public API; everything not listed in ``__all__`` may change. ``calibrate`` c
 one identification pipeline: ``calibrate(urdf_path, measurements_csv, tip, SerialOptions(...),
 validate=...)`` (it was ``calibrate(SerialModel, PreparedData, CalibrationOptions, ...)``); see
 ``docs/serial-calibration.md``.
+
+Every public name is imported on first use (:func:`__getattr__` over :data:`_LAZY`), so that
+``import kincal`` costs nothing and each CLI call loads only what its command needs:
+``from kincal import identify`` imports :mod:`kincal.identification.pipeline` then.
 """
 
 from __future__ import annotations
 
 import importlib
 
-from kincal.errors import (
-    CompensationError,
-    ConfigError,
-    ConvergenceError,
-    IdentifiabilityError,
-    KincalError,
-    MachineDefinitionError,
-    MeasurementFileError,
-    OutsideWorkspaceError,
-    PluginError,
-    PoseError,
-    SingularPoseError,
-    SolverError,
-    UnitError,
-    UnknownNameError,
-)
-from kincal.model.kinematics import Kinematics, Sensitivity
-from kincal.model.machine import Joint, Loop, Machine, Workspace
-from kincal.model.parameters import Parameter
-from kincal.plugin.manager import load_machine
-
 _LAZY = {
-    "Compensation": "kincal.compensation.strategies",
-    "NcModel": "kincal.compensation.strategies",
-    "compensate": "kincal.compensation.strategies",
+    # errors
+    "CompensationError": "kincal.errors",
+    "ConfigError": "kincal.errors",
+    "ConvergenceError": "kincal.errors",
+    "IdentifiabilityError": "kincal.errors",
+    "KincalError": "kincal.errors",
+    "MachineDefinitionError": "kincal.errors",
+    "MeasurementFileError": "kincal.errors",
+    "OutsideWorkspaceError": "kincal.errors",
+    "PluginError": "kincal.errors",
+    "PoseError": "kincal.errors",
+    "SingularPoseError": "kincal.errors",
+    "SolverError": "kincal.errors",
+    "UnitError": "kincal.errors",
+    "UnknownNameError": "kincal.errors",
+    # model
+    "Kinematics": "kincal.model.kinematics",
+    "Sensitivity": "kincal.model.kinematics",
+    "Joint": "kincal.model.machine",
+    "Loop": "kincal.model.machine",
+    "Machine": "kincal.model.machine",
+    "Workspace": "kincal.model.machine",
+    "Parameter": "kincal.model.parameters",
+    # plugins
+    "load_machine": "kincal.plugin.manager",
+    # identification
     "Experiment": "kincal.identification.experiment",
     "load_experiment": "kincal.identification.experiment",
     "FitOptions": "kincal.identification.options",
     "HeldOut": "kincal.identification.pipeline",
     "Identification": "kincal.identification.pipeline",
     "identify": "kincal.identification.pipeline",
+    # planning
     "Plan": "kincal.planning.plan",
     "plan": "kincal.planning.plan",
     "Design": "kincal.planning.design",
@@ -52,70 +59,47 @@ _LAZY = {
     "DaskExecutor": "kincal.planning.executor",
     "ProcessExecutor": "kincal.planning.executor",
     "InProcessExecutor": "kincal.planning.executor",
+    # compensation
+    "Compensation": "kincal.compensation.strategies",
+    "NcModel": "kincal.compensation.strategies",
+    "compensate": "kincal.compensation.strategies",
     "residual_spread": "kincal.compensation.residual_spread",
+    # serial robots
     "SerialCalibration": "kincal.serial.calibration",
     "SerialOptions": "kincal.serial.calibration",
     "calibrate": "kincal.serial.calibration",
     "load_serial": "kincal.serial.calibration",
 }
-"""Public names imported on first use, so that ``import kincal`` (and every CLI call) stays fast."""
+"""Every public name and the module that defines it, one line each."""
+
+__all__ = sorted(_LAZY)
+
+_FALLBACK_VERSION = "0+unknown"
+"""The version of a source tree that is not installed (no package metadata)."""
+
+
+def _version() -> str:
+    """The installed distribution's version (``importlib.metadata``), else :data:`_FALLBACK_VERSION`."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("kincal")
+    except PackageNotFoundError:
+        return _FALLBACK_VERSION
 
 
 def __getattr__(name: str) -> object:
-    if name in _LAZY:
+    """Import a public name (or ``__version__``) on first use and keep it as a module global."""
+    if name == "__version__":
+        value: object = _version()
+    elif name in _LAZY:
         value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'kincal' has no attribute '{name}'")
+    else:
+        raise AttributeError(f"module 'kincal' has no attribute '{name}'")
+    globals()[name] = value
+    return value
 
-__version__ = "0.1.0"
 
-__all__ = [
-    "Compensation",
-    "CompensationError",
-    "ConfigError",
-    "ConvergenceError",
-    "DaskExecutor",
-    "Design",
-    "DesignProblem",
-    "Experiment",
-    "FitOptions",
-    "HeldOut",
-    "IdentifiabilityError",
-    "Identification",
-    "InProcessExecutor",
-    "Joint",
-    "KincalError",
-    "Kinematics",
-    "Loop",
-    "Machine",
-    "MachineDefinitionError",
-    "MeasurementFileError",
-    "MonteCarlo",
-    "NcModel",
-    "OutsideWorkspaceError",
-    "Parameter",
-    "Plan",
-    "PluginError",
-    "PoseError",
-    "ProcessExecutor",
-    "Sensitivity",
-    "SerialCalibration",
-    "SerialOptions",
-    "SingularPoseError",
-    "SolverError",
-    "UnitError",
-    "UnknownNameError",
-    "Workspace",
-    "calibrate",
-    "compensate",
-    "design",
-    "identify",
-    "load_design",
-    "load_experiment",
-    "load_machine",
-    "load_serial",
-    "montecarlo",
-    "plan",
-    "residual_spread",
-]
+def __dir__() -> list[str]:
+    """The module's own globals and every public name, imported or not."""
+    return sorted({*globals(), *_LAZY, "__version__"})

@@ -65,8 +65,8 @@ def core_modules() -> list[tuple[str, str, set[str]]]:
     out = []
     for path in sorted((REPO / "kincal").rglob("*.py")):
         parts = path.relative_to(REPO / "kincal").with_suffix("").parts
-        if parts == ("__init__",):
-            continue  # the public API: it may import from every layer
+        if parts in (("__init__",), ("__main__",)):
+            continue  # the public API and ``python -m kincal``: they may import from every layer
         layer = parts[0]
         package = ".".join(["kincal", *parts[:-1]]) if len(parts) > 1 else "kincal"
         out.append((path.relative_to(REPO).as_posix(), layer, imported_modules(path, package)))

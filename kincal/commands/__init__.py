@@ -1,13 +1,20 @@
-"""The sub-commands of ``kincal``, one module each (see :mod:`kincal.commands.cli`)."""
+"""The sub-commands of ``kincal``, one module each (see :mod:`kincal.commands.cli`).
+
+Importing this package imports nothing heavy: ``kincal --help`` loads none of the plugins.
+"""
 
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from kincal.plugin.manager import Registry, build_plugin_manager, load_registry
+if TYPE_CHECKING:
+    from kincal.plugin.manager import Registry
 
 
 def registry_from(args: argparse.Namespace) -> Registry:
     """The plugin registry for a command, honouring ``--plugins-dir`` and ``--no-entry-points``."""
+    from kincal.plugin.manager import build_plugin_manager, load_registry
+
     manager = build_plugin_manager(autoload=False if args.no_entry_points else None, plugin_paths=tuple(args.plugins_dir))
     return load_registry(manager)
