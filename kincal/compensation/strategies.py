@@ -52,7 +52,6 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
 from scipy.spatial.transform import Rotation
 
 from kincal.errors import CompensationError, ConfigError, UnknownNameError
@@ -505,6 +504,8 @@ class CorrectionTable:
 
     def interpolate(self, coordinates: np.ndarray, method: str = "cubic") -> np.ndarray:
         """The correction (N, n_task) at task coordinates (N, n_task), interpolated (``linear`` or ``cubic``)."""
+        from scipy.interpolate import RegularGridInterpolator  # heavy: only a correction table needs it
+
         return RegularGridInterpolator(self.axes, self.values, method=method)(np.atleast_2d(coordinates))
 
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
 
 from kincal.errors import ConfigError
 from kincal.model.kinematics import Kinematics
@@ -67,6 +66,8 @@ class EijGrid:
         q = kinematics.solve_inverse(poses_from_task(machine.task, nodes))
         values = kinematics.eij(q).reshape(*shape, 6 * kinematics.n_e)
         self.node_count = len(nodes)
+        from scipy.interpolate import RegularGridInterpolator  # heavy (about 0.5 s): only an experiment with 'eij: grid' needs it
+
         self._interpolator = RegularGridInterpolator(self.axes, values, method=METHODS[method])
 
     def __call__(self, configurations: np.ndarray, poses: np.ndarray) -> np.ndarray:
