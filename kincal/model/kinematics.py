@@ -344,6 +344,71 @@ class Kinematics:
         self._check_conditioning(jacobian, self.task_coordinates(poses), "inverse kinematics")
         return q
 
+    def solve_inverse_serial(self, poses: np.ndarray, e: np.ndarray | None = None, starts: int = 32, steps: int = 8, seed: int = 0) -> np.ndarray:
+        """Inverse kinematics of a serial arm that does not depend on a good home, pose by pose.
+
+        The home of a bare URDF (every joint at 0) is often a stretched, singular arm from which
+        Newton does not reach a pose. Each pose is solved by Newton from the home first; failing
+        that, by continuation from up to ``starts`` configurations ``q_s`` drawn uniformly within
+        the joint limits (cut to ±π; a fixed ``seed``, so that a pose always gives the same
+        solution): the target is approached in ``steps`` poses ``T(t)``, ``t = 1/steps ... 1``,
+        position ``(1 - t) p_s + t p``, rotation ``R_s exp(t log(R_sᵀ R))``, each solved from the
+        previous solution. The first non-singular solution is kept. A machine with loops is solved
+        from its home only (:meth:`solve_inverse`): another start could land in another assembly mode.
+
+        Args:
+            poses: (N, 4, 4) target tool poses in the base frame.
+            e: error vector of the model (zero: nominal).
+            starts: start configurations tried after the home.
+            steps: poses of each continuation.
+            seed: of the start configurations.
+
+        Returns:
+            (N, n_q) configurations.
+
+        Raises:
+            OutsideWorkspaceError: a target outside the workspace box.
+            ConvergenceError: no start reached a pose (its sample index in the message).
+        """
+        from scipy.spatial.transform import Rotation
+
+        poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
+        if self.n_h:
+            return self.solve_inverse(poses, e)
+        limits = np.array([self.machine.joint(name).limits or (-np.pi, np.pi) for name in self.machine.moving_joints]).reshape(-1, 2)
+        low, high = np.maximum(limits[:, 0], -np.pi), np.minimum(limits[:, 1], np.pi)
+        candidates = low + (high - low) * np.random.default_rng(seed).random((starts, self.n_q))
+        q = np.empty((len(poses), self.n_q))
+        for sample, pose in enumerate(poses):
+            try:
+                q[sample] = self.solve_inverse(pose[None], e)[0]
+                continue
+            except OutsideWorkspaceError as exc:
+                raise OutsideWorkspaceError(exc.message.replace("sample 0", f"sample {sample}", 1), pose=exc.pose, sample=sample) from None
+            except (ConvergenceError, SingularPoseError):
+                pass
+            for start in candidates:
+                begin = self.tool_pose(start[None], e)[0]
+                turn = Rotation.from_matrix(begin[:3, :3].T @ pose[:3, :3]).as_rotvec()
+                path = np.tile(np.eye(4), (steps, 1, 1))
+                t = np.arange(1, steps + 1) / steps
+                path[:, :3, :3] = begin[:3, :3] @ Rotation.from_rotvec(t[:, None] * turn).as_matrix()
+                path[:, :3, 3] = (1 - t[:, None]) * begin[:3, 3] + t[:, None] * pose[:3, 3]
+                path[-1] = pose
+                guess = start
+                try:
+                    for target in path:
+                        guess = self.solve_inverse(target[None], e, guess=guess, check_workspace=False)[0]
+                except (ConvergenceError, SingularPoseError):
+                    continue
+                q[sample] = guess
+                break
+            else:
+                shown = self.task_coordinates(pose[None])[0]
+                raise ConvergenceError(f"sample {sample}: inverse kinematics did not converge from the home nor from {starts} other starts "
+                                       f"(unreachable pose?) at {_fmt(shown)}", pose=shown, sample=sample)
+        return q
+
     def task_coordinates(self, poses: np.ndarray) -> np.ndarray:
         """The machine's task coordinates (N, n_task) of tool poses (N, 4, 4): positions, rotation-vector components."""
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
