@@ -56,7 +56,8 @@ class _Version(argparse.Action):
     def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object, option_string: str | None = None) -> None:
         import kincal
 
-        parser.exit(message=f"kincal {kincal.__version__}\n")
+        print(f"kincal {kincal.__version__}")
+        parser.exit()
 
 
 def build_parser(*full: str) -> argparse.ArgumentParser:
