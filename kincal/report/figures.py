@@ -186,16 +186,15 @@ def residual_figure_png(document: dict) -> bytes | None:
     axis.tick_params(axis="y", labelsize=8)
     axis.grid(axis="y", alpha=0.3, which="major")
     axis.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0, frameon=False)
-    figure.tight_layout()
+    figure.subplots_adjust(left=0.085, right=0.79, bottom=0.17, top=0.96)  # fixed: tight_layout would cost a layout pass
     _turn_crowded_labels(figure, axis)
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png")
-    return buffer.getvalue()
+    return _png(figure)
 
 
 def _png(figure: Any) -> bytes:
+    """The figure as PNG bytes; zlib level 1: a tenth of the encoding time for a few per cent more bytes."""
     buffer = io.BytesIO()
-    figure.savefig(buffer, format="png")
+    figure.savefig(buffer, format="png", pil_kwargs={"compress_level": 1})
     return buffer.getvalue()
 
 
@@ -409,5 +408,6 @@ def component_figure_png(document: dict) -> bytes | None:
         axis.tick_params(labelsize=8)
         axis.grid(True, alpha=0.3)
     axes[-1].set_xlabel("sample (every set-up read in these columns, in order)", fontsize=9)
-    figure.tight_layout()
+    height = figure.get_size_inches()[1]
+    figure.subplots_adjust(left=0.075, right=0.985, bottom=0.55 / height, top=1 - 0.32 / height, hspace=0.3)  # fixed, as above
     return _png(figure)
