@@ -2,9 +2,10 @@
 
     python benchmarks/bench_startup.py [--runs N]
 
-Times, as separate processes (``subprocess``, wall clock, after one warm-up run each), the
-commands below and ``python -c pass`` interleaved run by run, and prints the median of N runs
-of each, its difference to the bare interpreter's median and the ratio. Cases:
+Times, as separate processes (``subprocess``, after one warm-up run each), the commands below
+and ``python -c pass`` interleaved run by run, and prints the median of N runs of each: wall
+time and CPU time (user + system, the kernel's accounting of the finished child; steadier than
+wall time on a shared machine), and each one's difference to the bare interpreter's. Cases:
 
 - ``kincal --help`` and ``kincal machines`` (no fit: start-up only);
 - ``kincal calibrate`` of the bundled arm6r (UR5 geometry) from 60 simulated laser-tracker
@@ -19,6 +20,8 @@ within 1.0 s. The results are in benchmarks/README.md ("Start-up").
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -61,14 +64,21 @@ def postures_csv(path: Path) -> Path:
     return path
 
 
-def wall(command: list[str]) -> float:
-    """One run's wall time in seconds; a failed run stops the benchmark with its output."""
+def timed(command: list[str]) -> tuple[float, float]:
+    """One run's wall time and CPU time (user + system, from the kernel's accounting of the child) in seconds.
+
+    The command runs in the repository with it first on ``PYTHONPATH``: this tree's kincal is timed.
+
+    A failed run stops the benchmark with its output.
+    """
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    done = subprocess.run(command, capture_output=True, text=True)
+    done = subprocess.run(command, capture_output=True, text=True, cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)})
     elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)} exited {done.returncode}:\n{done.stderr}")
-    return elapsed
+    return elapsed, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def main() -> None:
@@ -89,18 +99,17 @@ def main() -> None:
         bare = [sys.executable, "-c", "pass"]
         rows = []
         for label, command in cases.items():
-            wall(command)  # warm-up: the file cache, CasADi's and the kernel's
+            timed(command)  # warm-up: the file cache, CasADi's and the kernel's
             if "calibrate" in label:
-                wall(command)  # the second run overwrites its own outputs, as every counted run does
-            times, bare_times = [], []
-            for _ in range(runs):
-                bare_times.append(wall(bare))
-                times.append(wall(command))
-            median, base = statistics.median(times), statistics.median(bare_times)
-            rows.append((label, base, median, min(times), max(times)))
-    print(f"{'command':<48} {'bare python':>11} {'median':>8} {'min':>7} {'max':>7} {'- bare':>8} {'/ bare':>7}   (s, {runs} runs)")
-    for label, base, median, low, high in rows:
-        print(f"{label:<48} {base:11.3f} {median:8.3f} {low:7.3f} {high:7.3f} {median - base:8.3f} {median / base:7.1f}")
+                timed(command)  # the second run overwrites its own outputs, as every counted run does
+            pairs = [(timed(bare), timed(command)) for _ in range(runs)]  # interleaved: bare, command, bare, ...
+            walls, cpus = [p[1][0] for p in pairs], [p[1][1] for p in pairs]
+            base_wall, base_cpu = statistics.median(p[0][0] for p in pairs), statistics.median(p[0][1] for p in pairs)
+            rows.append((label, base_wall, statistics.median(walls), min(walls), max(walls), base_cpu, statistics.median(cpus)))
+    print(f"whole process, seconds, median of {runs} runs; 'bare': python -c pass in the same run")
+    print(f"{'command':<48} {'bare wall':>9} {'wall':>7} {'min':>7} {'max':>7} {'wall-bare':>9} {'bare cpu':>8} {'cpu':>7} {'cpu-bare':>8}")
+    for label, base, median, low, high, base_cpu, cpu in rows:
+        print(f"{label:<48} {base:9.3f} {median:7.3f} {low:7.3f} {high:7.3f} {median - base:9.3f} {base_cpu:8.3f} {cpu:7.3f} {cpu - base_cpu:8.3f}")
 
 
 if __name__ == "__main__":
