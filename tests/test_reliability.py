@@ -689,7 +689,7 @@ def test_tiago_positions_in_millimetres_read_as_metres_suggest_the_length_unit(t
     in_mm.write_text("\n".join([*lines[: header + 1], *rows]) + "\n", encoding="utf-8")
     status, _, err = cli(capsys, "calibrate", tiago / "tiago.urdf", in_mm, "--tip", "wrist_ft_tool_link", "--out", tmp_path / "out")
     error = [line for line in err.splitlines() if line.startswith("kincal: error:")]
-    assert status == 1 and len(error) == 1, err  # the fit ran and failed on the data: exit 1 (README.md, exit status)
+    assert status == 2 and len(error) == 1, err
     assert re.search(r"train_mm.csv: the target positions spread 1.\d+e\+03 times what the nominal machine moves its tool .*"
                      r"millimetres read as metres \(give --length-unit mm, or length_unit: mm\)", error[0]), error[0]
     assert not (tmp_path / "out").exists()

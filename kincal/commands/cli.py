@@ -5,8 +5,8 @@ Each sub-command lives in its own module of :mod:`kincal.commands` and registers
 ``kincal --help`` needs none of them: only the module of the command that runs is imported (its
 modules pull in CasADi, NumPy, SciPy, ...), to add its full parser.
 
-Exit status (:func:`main`): 0 success; 1 the calibration, identification or plan ran but failed a
-check (:data:`FAILED_CHECK`: ``--strict`` data checks, a rank-deficient or non-convergent fit);
+Exit status (:func:`main`): 0 success; 1 the calibration or identification ran but failed a
+check (:data:`FAILED_CHECK`: ``--strict`` data checks, a fit that did not converge);
 2 a usage or input error (argparse's, and any other :class:`KincalError`), one line
 ``kincal: error: ...``; 130 interrupted (Ctrl-C), one line ``kincal: interrupted; ...`` saying
 what was written. Anything else is a bug and shows its traceback.
@@ -21,7 +21,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from kincal.errors import DataCheckError, IdentifiabilityError, KincalError, SolverError
+from kincal.errors import DataCheckError, KincalError, SolverError
 from kincal.files.output_files import WRITTEN
 
 COMMANDS = {
@@ -41,8 +41,9 @@ COMMANDS = {
 """Every sub-command, in the order ``kincal --help`` lists them, and its one-line help
 (the module ``kincal.commands.NAME`` gives its parser the same help)."""
 
-FAILED_CHECK = (DataCheckError, IdentifiabilityError, SolverError)
-"""Errors of a computation that ran on valid input but failed a check: exit status 1."""
+FAILED_CHECK = (DataCheckError, SolverError)
+"""Errors of a fit that ran on valid input but failed a check: exit status 1. Readings too few or too
+alike to identify the parameters (``IdentifiabilityError``) are an input error (2), like any other."""
 
 EXIT_OK, EXIT_FAILED_CHECK, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
