@@ -1,0 +1,116 @@
+"""Whole-process start-up: each ``kincal`` command against a bare interpreter in the same run.
+
+    python benchmarks/bench_startup.py [--runs N]
+
+Times, as separate processes (``subprocess``, after one warm-up run each), the commands below
+and ``python -c pass`` interleaved run by run, and prints the median of N runs of each: wall
+time and CPU time (user + system, the kernel's accounting of the finished child; steadier than
+wall time on a shared machine), and each one's difference to the bare interpreter's. Cases:
+
+- ``kincal --help`` and ``kincal machines`` (no fit: start-up only);
+- ``kincal calibrate`` of the bundled arm6r (UR5 geometry) from 60 simulated laser-tracker
+  postures (0.1-1 mm / mrad of error on every joint origin, 15 µm noise), report included
+  (``--out``: calibrated URDF, experiment.yaml, results.json, report.html with its figures);
+- ``kincal run`` of the paper's experiment (``machines/tsai_pkm/paper_experiment.yaml``).
+
+Targets (issue 15): --help and machines within 0.3 s of the bare interpreter, calibrate and run
+within 1.0 s. The results are in benchmarks/README.md ("Start-up").
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from kincal.model.kinematics import Kinematics  # noqa: E402
+from kincal.serial.calibration import load_serial  # noqa: E402
+
+ARM = REPO / "machines" / "arm6r" / "arm6r.urdf"
+PAPER = REPO / "machines" / "tsai_pkm" / "paper_experiment.yaml"
+NOISE = 15e-6
+POSTURES = 60
+INSTRUMENT = np.eye(4)  # 2.7 m away, turned by 2 rad, as in bench_serial.py
+INSTRUMENT[:3, :3] = __import__("scipy.spatial.transform", fromlist=["Rotation"]).Rotation.from_euler("XYZ", [0.3, -0.2, 2.0]).as_matrix()
+INSTRUMENT[:3, 3] = [2.5, -1.0, 0.4]
+TARGET = np.array([0.02, -0.03, 0.12, 1.0])
+
+
+def postures_csv(path: Path) -> Path:
+    """60 postures of arm6r with geometric errors, seen by a tracker with 15 µm noise (kincal's joint + x,y,z CSV)."""
+    machine = load_serial(ARM, "tool0")
+    kinematics = Kinematics(machine)
+    rng = np.random.default_rng(1)
+    errors = np.zeros(len(machine.parameters))
+    for term in machine.error_terms:
+        if machine.joint(term.joint).type != "fixed":
+            errors[term.parameter] = rng.uniform(0.1, 1.0) * rng.choice([-1.0, 1.0]) * 1e-3
+    limits = np.array([machine.joint(n).limits or (-np.pi, np.pi) for n in machine.actuated])
+    q = limits[:, 0] + (limits[:, 1] - limits[:, 0]) * np.random.default_rng(31).random((POSTURES, len(limits)))
+    seen = (INSTRUMENT @ kinematics.tool_pose(q, errors) @ TARGET)[:, :3] + NOISE * np.random.default_rng(1031).standard_normal((POSTURES, 3))
+    rows = [",".join([*machine.actuated, "x", "y", "z"])] + [",".join(repr(float(v)) for v in (*a, *b)) for a, b in zip(q, seen)]
+    path.write_text("# simulated: m, rad\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def timed(command: list[str]) -> tuple[float, float]:
+    """One run's wall time and CPU time (user + system, from the kernel's accounting of the child) in seconds.
+
+    The command runs in the repository with it first on ``PYTHONPATH``: this tree's kincal is timed.
+
+    A failed run stops the benchmark with its output.
+    """
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True, cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)})
+    elapsed = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} exited {done.returncode}:\n{done.stderr}")
+    return elapsed, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5, help="counted runs per command (default 5)")
+    runs = parser.parse_args().runs
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        csv = postures_csv(folder / "arm6r_60.csv")
+        kincal = [sys.executable, "-m", "kincal"]
+        cases = {
+            "kincal --help": [*kincal, "--help"],
+            "kincal machines": [*kincal, "machines"],
+            f"kincal calibrate arm6r ({POSTURES} postures, --out)": [*kincal, "calibrate", str(ARM), str(csv), "--tip", "tool0",
+                                                                   "--noise", f"{NOISE}m", "--out", str(folder / "calibrated")],
+            "kincal run paper_experiment.yaml": [*kincal, "run", str(PAPER)],
+        }
+        bare = [sys.executable, "-c", "pass"]
+        rows = []
+        for label, command in cases.items():
+            timed(command)  # warm-up: the file cache, CasADi's and the kernel's
+            if "calibrate" in label:
+                timed(command)  # the second run overwrites its own outputs, as every counted run does
+            pairs = [(timed(bare), timed(command)) for _ in range(runs)]  # interleaved: bare, command, bare, ...
+            walls, cpus = [p[1][0] for p in pairs], [p[1][1] for p in pairs]
+            base_wall, base_cpu = statistics.median(p[0][0] for p in pairs), statistics.median(p[0][1] for p in pairs)
+            rows.append((label, base_wall, statistics.median(walls), min(walls), max(walls), base_cpu, statistics.median(cpus)))
+    print(f"whole process, seconds, median of {runs} runs; 'bare': python -c pass in the same run")
+    print(f"{'command':<48} {'bare wall':>9} {'wall':>7} {'min':>7} {'max':>7} {'wall-bare':>9} {'bare cpu':>8} {'cpu':>7} {'cpu-bare':>8}")
+    for label, base, median, low, high, base_cpu, cpu in rows:
+        print(f"{label:<48} {base:9.3f} {median:7.3f} {low:7.3f} {high:7.3f} {median - base:9.3f} {base_cpu:8.3f} {cpu:7.3f} {cpu - base_cpu:8.3f}")
+
+
+if __name__ == "__main__":
+    main()
