@@ -273,12 +273,12 @@ def run_cli(*argv: object) -> tuple[int, str, str]:
 
 
 def check_cli(outputs: Path | None, *argv: object) -> str:
-    """The CLI ends with exit 0, or exit 2, one ``kincal: error:`` line (the last) and ``outputs`` not created."""
+    """The CLI ends with exit 0, or exit 1 (a failed check) or 2 (bad input), one ``kincal: error:`` line (the last) and ``outputs`` not created."""
     status, _, err = run_cli(*argv)
     assert "Traceback" not in err, err
     if status == 0:
         return "accepted"
-    assert status == 2, (status, err)
+    assert status in (1, 2), (status, err)
     errors = [line for line in err.splitlines() if line.startswith("kincal: error: ")]
     assert len(errors) == 1 and err.splitlines()[-1] == errors[0], err
     assert outputs is None or not outputs.exists(), f"{outputs} written by a failed command: {errors[0]}"
