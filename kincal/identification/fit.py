@@ -150,12 +150,18 @@ def _solve(
         return linear, linear
     size = len(model.parameters)
 
+    every = rows.size == len(observed)
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        difference = observed - model.readings(_vector(size, kept, x))
+        return difference if every else difference[rows]
+
     def residual_and_jacobian(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         readings, full = model.evaluate(_vector(size, kept, x), with_matrix=True)
-        return (observed - readings)[rows], full[np.ix_(rows, kept)]
+        return (observed - readings)[rows], (full[:, kept] if every else full[np.ix_(rows, kept)])
 
     scale = np.array([model.parameters[j].tolerance for j in kept])
-    return linear, refine_nonlinear(residual_and_jacobian, linear.values, scale, sigma[rows], options.max_iterations, prior)
+    return linear, refine_nonlinear(residual_and_jacobian, linear.values, scale, sigma[rows], options.max_iterations, prior, residual)
 
 
 def _leverage(jacobian: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:

@@ -121,7 +121,7 @@ def solve_linear(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, pr
 
 def refine_nonlinear(
     residual_and_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], start: np.ndarray, scale: np.ndarray,
-    sigma: np.ndarray, max_iterations: int = 50, prior: np.ndarray | None = None,
+    sigma: np.ndarray, max_iterations: int = 50, prior: np.ndarray | None = None, residual: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Estimate:
     """Damped Gauss-Newton (trust region) on the full model.
 
@@ -133,6 +133,9 @@ def refine_nonlinear(
         max_iterations: the most model evaluations (each also evaluates the Jacobian).
         prior: the standard deviation of a zero-mean prior on each parameter, or None: the
             maximum a posteriori estimate, ``|W r|^2 + |x / p|^2`` minimised (:func:`solve_linear`).
+        residual: ``x -> y - model(x)`` alone, cheaper than ``residual_and_jacobian``: then the
+            solver's trial points are evaluated by it, and the Jacobian only at the points it
+            accepts (a rejected trial step costs no Jacobian).
 
     It stops when a step changes no parameter by more than 1e-10 of its scale.
 
@@ -149,7 +152,8 @@ def refine_nonlinear(
         return cache[key]
 
     def weighted_residual(x: np.ndarray) -> np.ndarray:
-        value = -evaluate(x)[0] / sigma
+        key = x.tobytes()
+        value = -(residual(x) if residual is not None and key not in cache else evaluate(x)[0]) / sigma
         return value if prior is None else np.concatenate([value, x / prior])
 
     def weighted_jacobian(x: np.ndarray) -> np.ndarray:

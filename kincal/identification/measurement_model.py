@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from kincal.model.batch import BatchFunction, dense_function
+from kincal.errors import ConvergenceError
+from kincal.model.batch import JIT_POINTS, BatchFunction, dense_function
 from kincal.model.kinematics import Kinematics
 from kincal.model.parameters import Parameter
 from kincal.plugin.instrument import Instrument, Setup
@@ -57,8 +58,8 @@ class SetupModel:
         return SetupModel(self.instrument, self.instrument.subset(self.setup, samples), self.errors, self.commands[samples], self.poses[samples])
 
 
-def _instrument_derivatives(instrument: Instrument, setup: Setup) -> ca.Function:
-    """``(position, rotation, errors, sample) -> (reading, d reading/d twist, d reading/d errors)``."""
+def _instrument_functions(instrument: Instrument, setup: Setup) -> tuple[ca.Function, ca.Function]:
+    """``(position, rotation, errors, sample) -> (reading, d reading/d twist, d reading/d errors)``, and ``-> reading`` alone."""
     measurement = instrument.measurement(setup)
     position = ca.SX.sym("position", 3)
     rotation = ca.SX.sym("rotation", 3, 3)
@@ -71,9 +72,11 @@ def _instrument_derivatives(instrument: Instrument, setup: Setup) -> ca.Function
     moved = measurement(position + twist[:3], (ca.SX.eye(3) + skew) @ rotation, errors, *extra)
     d_twist = ca.substitute(ca.jacobian(moved, twist), twist, ca.DM.zeros(6))
     reading = ca.substitute(moved, twist, ca.DM.zeros(6))
-    return dense_function(
-        f"{instrument.name}_derivatives", [position, rotation, errors, *extra], [reading, d_twist, ca.jacobian(reading, errors)],
-        ["position", "rotation", "errors", *(["sample"] if extra else [])], ["reading", "d_twist", "d_errors"],
+    names = ["position", "rotation", "errors", *(["sample"] if extra else [])]
+    return (
+        dense_function(f"{instrument.name}_derivatives", [position, rotation, errors, *extra], [reading, d_twist, ca.jacobian(reading, errors)],
+                       names, ["reading", "d_twist", "d_errors"]),
+        dense_function(f"{instrument.name}_reading", [position, rotation, errors, *extra], [reading], names, ["reading"]),
     )
 
 
@@ -87,15 +90,20 @@ class MeasurementModel:
     """
 
     def __init__(
-        self, kinematics: Kinematics, setups: list[SetupModel], parameters: list[Parameter], derivatives: list[BatchFunction] | None = None,
+        self, kinematics: Kinematics, setups: list[SetupModel], parameters: list[Parameter],
+        functions: list[tuple[BatchFunction, BatchFunction]] | None = None,
     ) -> None:
         self.kinematics = kinematics
         self.setups = setups
         self.parameters = parameters
         self.n_machine = kinematics.n_e
-        self._derivatives = derivatives or [BatchFunction(_instrument_derivatives(s.instrument, s.setup)) for s in setups]
+        jit = JIT_POINTS if kinematics.jit is None else None  # compiled for large batches, as the kinematics (kincal.model.batch)
+        self._functions = functions or [
+            tuple(BatchFunction(f, jit, kinematics.cache_dir) for f in _instrument_functions(s.instrument, s.setup)) for s in setups
+        ]
         self._samples = [s.instrument.sample_values(s.setup) for s in setups]
-        self._cache: tuple[bytes, list, bool] | None = None
+        self._cache: dict[str, tuple[bytes, list[list]]] = {}
+        self._last: list[np.ndarray] | None = None
 
     @property
     def size(self) -> int:
@@ -123,21 +131,26 @@ class MeasurementModel:
         Set-ups left without samples are dropped; the CasADi functions are shared, not rebuilt.
         """
         samples = np.asarray(samples, dtype=int)
-        setups, derivatives, start = [], [], 0
-        for setup, derivative in zip(self.setups, self._derivatives):
+        setups, functions, start = [], [], 0
+        for setup, pair in zip(self.setups, self._functions):
             local = samples[(samples >= start) & (samples < start + setup.setup.samples)] - start
             if local.size:
                 setups.append(setup.subset(local))
-                derivatives.append(derivative)
+                functions.append(pair)
             start += setup.setup.samples
         rows = np.flatnonzero(np.isin(self.row_sample, samples))
-        return MeasurementModel(self.kinematics, setups, self.parameters, derivatives), rows
+        return MeasurementModel(self.kinematics, setups, self.parameters, functions), rows
 
-    def configurations(self, e: np.ndarray) -> list[np.ndarray]:
-        """The real machine's configurations at the nominal commands, per set-up (exact Newton solve); ``e`` full or machine part."""
+    def configurations(self, e: np.ndarray, guesses: list[np.ndarray] | None = None, check_singular: bool = True) -> list[np.ndarray]:
+        """The real machine's configurations at the nominal commands, per set-up (exact Newton solve); ``e`` full or machine part.
+
+        Newton starts from ``guesses`` (per set-up, default the nominal configurations).
+        """
         machine_e = np.asarray(e, dtype=float)[: self.n_machine]
         index = self.kinematics.actuated_index
-        return [self.kinematics.solve_forward(s.commands[:, index], machine_e, guess=s.commands) for s in self.setups]
+        guesses = guesses or [s.commands for s in self.setups]
+        return [self.kinematics.solve_forward(s.commands[:, index], machine_e, guess=guess, check_singular=check_singular)
+                for s, guess in zip(self.setups, guesses)]
 
     def readings(self, e: np.ndarray, configurations: list[np.ndarray] | None = None) -> np.ndarray:
         """The readings (n,) the instruments give on a machine with errors ``e`` (full nonlinear model)."""
@@ -157,37 +170,63 @@ class MeasurementModel:
         e = np.asarray(e, dtype=float)
         machine_e = e[: self.n_machine]
         state = self._machine_state(machine_e, configurations, eij, with_matrix)
-        readings, rows = [], []
-        for setup, derivatives, (q, pose, jacobian), sample in zip(self.setups, self._derivatives, state, self._samples):
-            count = len(q)
+        readings = np.empty(self.size)
+        matrix = np.zeros((self.size, len(e))) if with_matrix else None
+        start = 0
+        for setup, (derivatives, reading_only), (q, pose, jacobian), sample in zip(self.setups, self._functions, state, self._samples):
+            count, end = len(q), start + setup.size
             extra = [sample[:, :, None]] if sample.shape[1] else []
-            reading, d_twist, d_errors = derivatives(count, pose[:, :3, 3:4], pose[:, :3, :3], e[setup.errors].reshape(-1, 1), *extra)
-            readings.append(reading.reshape(-1))
-            if with_matrix:
+            arguments = (count, pose[:, :3, 3:4], pose[:, :3, :3], e[setup.errors].reshape(-1, 1), *extra)
+            if matrix is None:
+                readings[start:end] = reading_only(*arguments)[0].reshape(-1)
+            else:
+                reading, d_twist, d_errors = derivatives(*arguments)
+                readings[start:end] = reading.reshape(-1)
                 if jacobian is None:
                     jacobian = eij(q, setup.poses) if eij is not None else self.kinematics.eij(q, machine_e)
-                block = np.zeros((count, setup.instrument.reading_size, len(e)))
+                block = matrix[start:end].reshape(count, setup.instrument.reading_size, len(e))  # a view: filled in place
                 block[:, :, : self.n_machine] = d_twist @ jacobian
                 block[:, :, setup.errors] = d_errors
-                rows.append(block.reshape(-1, len(e)))
-        return np.concatenate(readings), (np.concatenate(rows) if with_matrix else None)
+            start = end
+        return readings, matrix
 
     def _machine_state(
         self, machine_e: np.ndarray, configurations: list[np.ndarray] | None, eij: EijSource | None, with_matrix: bool,
-    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:
-        """Per set-up: the real configurations, tool poses and (exact) EIJ at ``machine_e``.
+    ) -> list[list]:
+        """Per set-up: ``[configurations, tool poses, exact EIJ or None]`` at ``machine_e``.
 
-        The last exact state is kept: a fit that moves only the instruments' ES (the
-        registration) or repeats a point evaluates the machine once.
+        The state of the model's own last solve is kept, and that of the nominal machine
+        (``machine_e = 0``: the registration-only fit, the "before" model), each with its EIJ
+        computed when first asked for: a fit that moves only the instruments' ES or evaluates
+        the readings and then ``M`` at one point solves the machine once. A new solve starts from the last one's
+        configurations (a fit's next iterate is close to its last) and skips the singularity
+        check that the first solve made (:meth:`configurations`); should Newton fail from there,
+        it starts again from the nominal configurations.
         """
-        key = machine_e.tobytes()
-        cached = self._cache if configurations is None and eij is None else None
-        if cached is not None and cached[0] == key and (cached[2] or not with_matrix):
-            return cached[1]
-        if configurations is None:
-            configurations = self.configurations(machine_e)
-        exact = with_matrix and eij is None
-        state = [(q, self.kinematics.tool_pose(q, machine_e), self.kinematics.eij(q, machine_e) if exact else None) for q in configurations]
-        if eij is None:
-            self._cache = (key, state, exact)
+        own = configurations is None and eij is None
+        slot = "nominal" if not machine_e.any() else "last"
+        cached = self._cache.get(slot)
+        if own and cached is not None and cached[0] == machine_e.tobytes():
+            state = cached[1]
+        else:
+            if configurations is None:
+                configurations = self._solve(machine_e)
+            state = [[q, self.kinematics.tool_pose(q, machine_e), None] for q in configurations]
+            if own:
+                self._cache[slot] = (machine_e.tobytes(), state)
+        if with_matrix and eij is None:
+            for entry in state:
+                if entry[2] is None:
+                    entry[2] = self.kinematics.eij(entry[0], machine_e)
         return state
+
+    def _solve(self, machine_e: np.ndarray) -> list[np.ndarray]:
+        """The configurations at ``machine_e``: warm-started from the last solve (see :meth:`_machine_state`)."""
+        if self._last is not None:
+            try:
+                self._last = self.configurations(machine_e, self._last, check_singular=False)
+                return self._last
+            except ConvergenceError:
+                pass
+        self._last = self.configurations(machine_e)
+        return self._last

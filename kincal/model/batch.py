@@ -2,10 +2,38 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 
+from kincal.model.compiled import CompilerError, compile_function
+
 THREADS = 2
+JIT_POINTS = 2000
+"""A batch of this many points compiles a :class:`BatchFunction` made with ``jit_points=JIT_POINTS``:
+below, CasADi's virtual machine costs less than a first compile (about 0.5-4 s per function, then
+cached on disk); above, the compiled code is 3-6 times faster (``benchmarks/bench_scale.py``)."""
+CHUNK = 256
+"""The most points one mapped function evaluates. Building CasADi's ``map`` costs time and memory
+that grow with its size (about 0.05 s for 256 points of the Tsai PKM's sensitivity, 2.5 s for
+8,192, 11 s for 33,334), while evaluating in blocks of 256 is as fast as in one block: so a batch
+is evaluated in blocks of :data:`CHUNK` and a remainder padded to a power of two, and at most
+``log2(CHUNK) + 1`` mapped functions are ever built per function, whatever the batch sizes."""
+
+
+def block_sizes(count: int) -> list[tuple[int, int, int]]:
+    """``(start, points, mapped size)`` of the blocks that evaluate ``count`` points.
+
+    Full blocks of :data:`CHUNK`, then the remainder in one block of the smallest power of two
+    that holds it (the extra points repeat its last one).
+    """
+    blocks = [(start, CHUNK, CHUNK) for start in range(0, count - count % CHUNK, CHUNK)]
+    rest = count % CHUNK
+    if rest:
+        blocks.append((count - rest, rest, 1 << (rest - 1).bit_length()))
+    return blocks
 
 
 class BatchFunction:
@@ -13,15 +41,38 @@ class BatchFunction:
 
     A mapped function reads and writes column-major blocks ``rows x (count * cols)``, which are
     the C-ordered arrays ``(count * cols, rows)``: numpy arrays are handed over without
-    conversion through CasADi matrices. The mapped function is built once per batch size.
+    conversion through CasADi matrices. A batch is evaluated in blocks (:func:`block_sizes`);
+    the mapped function of each block size is built once.
 
     Args:
         function: a function whose outputs are dense.
+        jit_points: compile the function (:func:`kincal.model.compiled.compile_function`, cached on
+            disk) the first time it is evaluated at this many points in one batch, unless the
+            environment sets ``KINCAL_JIT=0``; with no C compiler or no writable cache it stays
+            in CasADi's virtual machine, which gives the same numbers. None: never.
+        cache_dir: the compile cache (default :func:`kincal.model.compiled.cache_folder`).
     """
 
-    def __init__(self, function: ca.Function) -> None:
+    def __init__(self, function: ca.Function, jit_points: int | None = None, cache_dir: str | Path | None = None) -> None:
         self.function = function
+        self.jit_points = jit_points if os.environ.get("KINCAL_JIT", "1") != "0" else None
+        self.cache_dir = cache_dir
         self._mapped: dict[int, tuple[ca.Function, object, object]] = {}
+
+    def _compile(self) -> None:
+        """Replace the function by its compiled code, once (:attr:`jit_points`)."""
+        self.jit_points = None
+        try:
+            self.function = compile_function(self.function, self.cache_dir)
+        except (CompilerError, OSError):  # no compiler, or no writable cache: the VM gives the same numbers
+            return
+        self._mapped = {}
+
+    def _block(self, size: int) -> tuple[object, object]:
+        if size not in self._mapped:
+            mapped = self.function.map(size, "thread", THREADS)
+            self._mapped[size] = (mapped, *mapped.buffer())
+        return self._mapped[size][1:]
 
     def __call__(self, count: int, *inputs: np.ndarray) -> list[np.ndarray]:
         """Evaluate at ``count`` points; each input is (count, rows, cols), or (rows, cols) shared by all.
@@ -29,26 +80,42 @@ class BatchFunction:
         Returns:
             Each output as (count, rows, cols).
         """
-        if count not in self._mapped:
-            mapped = self.function.map(count, "thread", THREADS)
-            self._mapped[count] = (mapped, *mapped.buffer())
-        _, buffer, run = self._mapped[count]
-        keep = []
-        for index, value in enumerate(inputs):
+        if self.jit_points is not None and count >= self.jit_points:
+            self._compile()
+        arguments = []  # per input: (its C-ordered (count * cols, rows) array or the shared block, cols, shared)
+        for value in inputs:
             value = np.asarray(value, dtype=float)
             if value.ndim == 2:
-                value = np.broadcast_to(value, (count, *value.shape))
-            value = np.ascontiguousarray(value.transpose(0, 2, 1).reshape(count * value.shape[2], value.shape[1]))  # explicit: a 0-row input has no -1
-            keep.append(value)  # the buffer holds a view: keep the array alive until run()
-            buffer.set_arg(index, memoryview(value))
-        outputs = []
-        for index in range(self.function.n_out()):
-            rows, cols = self.function.size_out(index)
-            out = np.empty((count * cols, rows))
-            buffer.set_res(index, memoryview(out))
-            outputs.append((out, rows, cols))
-        run()
-        return [out.reshape(count, cols, rows).transpose(0, 2, 1) for out, rows, cols in outputs]
+                arguments.append((np.ascontiguousarray(value.T), value.shape[1], True))
+            else:  # explicit shape: a 0-row input has no -1
+                arguments.append((np.ascontiguousarray(value.transpose(0, 2, 1).reshape(count * value.shape[2], value.shape[1])), value.shape[2], False))
+        shapes = [self.function.size_out(index) for index in range(self.function.n_out())]
+        outputs = [np.empty((count * cols, rows)) for rows, cols in shapes]
+        shared_blocks: dict[int, list[np.ndarray]] = {}
+        for start, points, size in block_sizes(count):
+            buffer, run = self._block(size)
+            if size not in shared_blocks:  # a shared input repeated over the block, once per block size
+                shared_blocks[size] = [np.ascontiguousarray(np.tile(a, (size, 1))) if shared else None for a, _, shared in arguments]
+            keep = []  # the buffer holds views: keep the arrays alive until run()
+            for index, ((array, cols, shared), tiled) in enumerate(zip(arguments, shared_blocks[size])):
+                if shared:
+                    part = tiled
+                else:
+                    part = array[start * cols : (start + points) * cols]
+                    if size > points:  # the padding repeats the block's last point
+                        part = np.concatenate([part, np.tile(part[-cols:], (size - points, 1))])
+                keep.append(part)
+                buffer.set_arg(index, memoryview(part))
+            results = []
+            for index, ((rows, cols), out) in enumerate(zip(shapes, outputs)):
+                part = out[start * cols : (start + points) * cols] if size == points else np.empty((size * cols, rows))
+                results.append(part)
+                buffer.set_res(index, memoryview(part))
+            run()
+            if size > points:
+                for (rows, cols), out, part in zip(shapes, outputs, results):
+                    out[start * cols : (start + points) * cols] = part[: points * cols]
+        return [out.reshape(count, cols, rows).transpose(0, 2, 1) for out, (rows, cols) in zip(outputs, shapes)]
 
 
 def dense_function(name: str, inputs: list, outputs: list, input_names: list[str], output_names: list[str]) -> ca.Function:

@@ -32,7 +32,7 @@ import casadi as ca
 import numpy as np
 
 from kincal.errors import ConvergenceError, OutsideWorkspaceError, SingularPoseError
-from kincal.model.batch import BatchFunction, dense_function
+from kincal.model.batch import JIT_POINTS, BatchFunction, dense_function
 from kincal.model.compiled import compile_function
 from kincal.model.machine import Machine
 from kincal.model.mobility import check_mobility, closure_rows_function
@@ -90,11 +90,15 @@ class Kinematics:
 
     Args:
         machine: the machine description.
-        jit: compile the functions to native code with the system C compiler (cached on disk).
+        jit: compile the functions to native code with the system C compiler (cached on disk):
+            True always, False never, None (the default) for a function once it is evaluated at
+            :data:`JIT_POINTS` or more points in one batch, when a compiler is there (else it
+            stays in CasADi's virtual machine, which gives the same numbers); the environment
+            variable ``KINCAL_JIT=0`` turns that off.
         cache_dir: where compiled code is kept (default ``$KINCAL_CACHE_DIR`` or ``~/.cache/kincal``).
     """
 
-    def __init__(self, machine: Machine, *, jit: bool = False, cache_dir: Path | None = None) -> None:
+    def __init__(self, machine: Machine, *, jit: bool | None = None, cache_dir: Path | None = None) -> None:
         self.machine = machine
         self.jit = jit
         self.cache_dir = cache_dir
@@ -170,7 +174,7 @@ class Kinematics:
     def _function(self, name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str], output_names: list[str]) -> ca.Function:
         """A CasADi function with dense outputs (for the buffer interface), compiled when ``jit``."""
         function = dense_function(f"{self._tag}_{name}", inputs, outputs, input_names, output_names)
-        return compile_function(function, self.cache_dir) if self.jit else function
+        return compile_function(function, self.cache_dir) if self.jit is True else function
 
     @cached_property
     def tool_function(self) -> ca.Function:
@@ -219,7 +223,7 @@ class Kinematics:
         """Evaluate ``function`` at ``count`` poses (see :class:`kincal.model.batch.BatchFunction`)."""
         name = function.name()
         if name not in self._batches:
-            self._batches[name] = BatchFunction(function)
+            self._batches[name] = BatchFunction(function, JIT_POINTS if self.jit is None else None, self.cache_dir)
         return self._batches[name](count, *inputs)
 
     def _errors(self, e: np.ndarray | None, count: int) -> np.ndarray:
@@ -267,7 +271,8 @@ class Kinematics:
     # ------------------------------------------------------------------ Newton solves
 
     def solve_forward(
-        self, actuated: np.ndarray, e: np.ndarray | None = None, guess: np.ndarray | None = None, tolerance: float = 1e-14
+        self, actuated: np.ndarray, e: np.ndarray | None = None, guess: np.ndarray | None = None, tolerance: float = 1e-14,
+        check_singular: bool = True,
     ) -> np.ndarray:
         """Forward kinematics of the (real) machine: the configuration for given commands.
 
@@ -278,6 +283,9 @@ class Kinematics:
             e: error vector (n_e,) or (N, n_e); zero for the nominal machine.
             guess: (N, n_q) start configurations (default: the machine's home).
             tolerance: on the largest closure residual (m; sine of angle).
+            check_singular: check ``cond(dh/du)`` at the solutions (an SVD per pose); a caller
+                that re-solves poses already checked, at errors within their tolerances (a
+                fit's iterations), may skip it.
 
         Returns:
             (N, n_q) configurations.
@@ -297,7 +305,8 @@ class Kinematics:
             q, self.passive_index, lambda x, rows: self._evaluate(self.forward_step_function, len(rows), x[rows, :, None], _rows(errors, rows)),
             tolerance, "forward kinematics did not converge", actuated,
         )
-        self._check_conditioning(jacobian, actuated, "forward kinematics")
+        if check_singular:
+            self._check_conditioning(jacobian, actuated, "forward kinematics")
         return q
 
     def solve_inverse(

@@ -1,0 +1,184 @@
+"""Identification time and peak memory against the number of readings, 10^2 to 10^5.
+
+    python benchmarks/bench_scale.py [--case ident calibrate] [--sizes 100 1000 10000 100000]
+                                     [--baseline /tmp/scale-base] [--data DIR]
+
+Each measurement is a fresh process (``PYTHONPATH`` pointed at the code measured), so that its
+peak resident memory (``ru_maxrss`` of that child, from ``os.wait4``) is its own:
+
+a. ``ident``: :func:`kincal.identification.pipeline.identify` of the paper's experiment
+   (``machines/tsai_pkm/paper_experiment.yaml``: Tsai PKM, three ball-bar circles, grid EIJ,
+   pruning, linear least squares then the nonlinear refinement) with the circles' samples
+   raised to give N readings (``benchmarks/bench_run.py``'s scaling, whose 10^5 case took the
+   47.6 s of issue 15). The time is that of ``identify`` alone (the kinematics built inside it,
+   the files already read); the memory the whole process's.
+b. ``calibrate``: ``kincal calibrate machines/arm6r/arm6r.urdf CSV --tip tool0 --noise 0.015mm``
+   as a whole process (interpreter, imports, reading the CSV, the fit, no ``--out``) on a CSV of
+   N simulated postures (``tests/test_serial_calibration.py``'s simulation: random postures within
+   the joint limits, 0.1-1 mm / 0.1-1 mrad on every joint origin component and offset, a tracker
+   2.7 m away turned by 2 rad, a target 0.13 m off the flange, 15 µm noise per coordinate).
+   N postures are 3 N readings, past the default ceiling of 100,000 readings from 10^5 postures
+   on: the child lifts the ceiling (``--max-readings``, or the default of
+   :class:`~kincal.identification.limits.Limits` where the command line has no such flag).
+
+``--baseline DIR`` measures a second code tree (e.g. ``git worktree add /tmp/scale-base 62e5b37``)
+on the same data, in a column beside. The CSVs are kept in ``--data`` (default a folder in the
+system's temporary folder) and reused. It asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+PAPER = REPO / "machines" / "tsai_pkm" / "paper_experiment.yaml"
+ARM = REPO / "machines" / "arm6r" / "arm6r.urdf"
+NOISE = 15e-6
+
+IDENT_CHILD = """
+import dataclasses, json, sys, time
+from kincal.identification.experiment import load_experiment
+from kincal.identification.limits import Limits
+from kincal.identification.pipeline import identify
+total = int(sys.argv[1])
+experiment = load_experiment(sys.argv[2])
+per_setup = max(1, total // len(experiment.setups))
+setups = [dataclasses.replace(e, setup=dataclasses.replace(e.setup, samples=per_setup)) for e in experiment.setups]
+scaled = dataclasses.replace(experiment, setups=setups, limits=Limits(readings=max(total + 10, 100000)))
+start = time.perf_counter()
+result = identify(scaled)
+seconds = time.perf_counter() - start
+print(json.dumps({"seconds": seconds, "readings": int(result.observed.size), "rms": float(result.final.residual_rms),
+                  "values": result.values().tolist()}))
+"""
+
+CALIBRATE_CHILD = """
+import sys
+import kincal.identification.limits as limits
+defaults = list(limits.Limits.__init__.__defaults__)
+defaults[0] = 10 ** 7  # the readings ceiling: calibrate has no --max-readings
+limits.Limits.__init__.__defaults__ = tuple(defaults)
+from kincal.commands.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+SIMULATE_CHILD = """
+import sys
+import numpy as np
+from scipy.spatial.transform import Rotation
+from kincal.model.kinematics import Kinematics
+from kincal.serial.calibration import load_serial
+count, path, urdf = int(sys.argv[1]), sys.argv[2], sys.argv[3]
+machine = load_serial(urdf, "tool0")
+kinematics = Kinematics(machine)
+rng = np.random.default_rng(1)
+e = np.zeros(len(machine.parameters))
+for term in machine.error_terms:
+    if machine.joint(term.joint).type != "fixed":
+        e[term.parameter] = rng.uniform(0.1, 1.0) * rng.choice([-1.0, 1.0]) * 1e-3
+def transform(d):
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_euler("XYZ", d[3:6]).as_matrix()
+    out[:3, 3] = d[:3]
+    return out
+instrument = transform(np.array([2.5, -1.0, 0.4, 0.3, -0.2, 2.0]))
+target = np.eye(4)
+target[:3, 3] = [0.02, -0.03, 0.12]
+limits = np.array([machine.joint(n).limits or (-np.pi, np.pi) for n in machine.actuated])
+q = limits[:, 0] + (limits[:, 1] - limits[:, 0]) * np.random.default_rng(count).random((count, len(limits)))
+positions = (instrument @ kinematics.tool_pose(q, e) @ target)[:, :3, 3] + NOISE * np.random.default_rng(count + 1000).standard_normal((count, 3))
+with open(path, "w") as out:
+    out.write("# simulated arm6r postures (benchmarks/bench_scale.py)\\n" + ",".join([*machine.actuated, "x", "y", "z"]) + "\\n")
+    np.savetxt(out, np.hstack([q, positions]), delimiter=",", fmt="%.17g")
+""".replace("NOISE", repr(NOISE))
+
+
+def run_measured(code_tree: Path, argv: list[str]) -> tuple[dict, float, float]:
+    """Run ``python argv`` with ``PYTHONPATH=code_tree``, reaped by ``os.wait4``: (its last JSON line, wall seconds, its own peak RSS MB)."""
+    env = dict(os.environ, PYTHONPATH=str(code_tree))
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        start = time.perf_counter()
+        process = subprocess.Popen([sys.executable, *argv], env=env, stdout=out, stderr=err, text=True, cwd=code_tree)
+        _, status, usage = os.wait4(process.pid, 0)
+        wall = time.perf_counter() - start
+        process.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        stdout, stderr = out.read(), err.read()
+    if process.returncode != 0:
+        raise RuntimeError(f"{' '.join(argv[:3])} failed ({process.returncode}): {stderr.strip().splitlines()[-1:] or stdout[-300:]}")
+    lines = [line for line in stdout.splitlines() if line.startswith("{")]
+    return (json.loads(lines[-1]) if lines else {"stdout": stdout}), wall, usage.ru_maxrss / 1024.0
+
+
+def csv_of(count: int, data: Path) -> Path:
+    """The simulated arm6r CSV of ``count`` postures (made once, in a child process of this tree)."""
+    path = data / f"arm6r_{count}.csv"
+    if not path.exists():
+        run_measured(REPO, ["-c", SIMULATE_CHILD, str(count), str(path), str(ARM)])
+    return path
+
+
+def measure(case: str, count: int, code_tree: Path, data: Path) -> dict:
+    """One measurement: seconds (of ``identify``, or the whole calibrate process), wall, peak MB, readings."""
+    if case == "ident":
+        result, wall, peak = run_measured(code_tree, ["-c", IDENT_CHILD, str(count), str(code_tree / "machines" / "tsai_pkm" / "paper_experiment.yaml")])
+        return {"seconds": result["seconds"], "wall": wall, "peak": peak, "readings": result["readings"], "rms": result["rms"], "values": result["values"]}
+    csv = csv_of(count, data)
+    argv = ["-c", CALIBRATE_CHILD, "calibrate", str(code_tree / "machines" / "arm6r" / "arm6r.urdf"), str(csv), "--tip", "tool0", "--noise", "0.015mm"]
+    result, wall, peak = run_measured(code_tree, argv)
+    summary = result.get("stdout", "")
+    residual = next((line for line in summary.splitlines() if line.startswith("position residual")), "")
+    return {"seconds": wall, "wall": wall, "peak": peak, "readings": 3 * count, "summary": residual}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", nargs="+", choices=("ident", "calibrate"), default=["ident", "calibrate"])
+    parser.add_argument("--sizes", nargs="+", type=int, default=[100, 1000, 10000, 100000],
+                        help="readings (ident) or postures (calibrate)")
+    parser.add_argument("--baseline", type=Path, help="a second code tree measured on the same data (e.g. the base commit's worktree)")
+    parser.add_argument("--data", type=Path, default=Path(tempfile.gettempdir()) / "kincal-bench-scale", help="where the CSVs are kept")
+    parser.add_argument("--json", type=Path, help="also write every measurement here")
+    args = parser.parse_args()
+    args.data.mkdir(parents=True, exist_ok=True)
+    records = []
+    for case in args.case:
+        what = "identify(), paper experiment, N readings" if case == "ident" else "kincal calibrate arm6r, N postures (3 N readings), whole process"
+        print(f"\n{what}")
+        header = f"  {'N':>7} {'readings':>9} {'seconds':>9} {'ms/reading':>11} {'peak MB':>8}"
+        if args.baseline:
+            header += f" | {'base s':>8} {'base ms/r':>10} {'base MB':>8} {'speed-up':>8}"
+        print(header, flush=True)
+        for count in args.sizes:
+            now = measure(case, count, REPO, args.data)
+            line = (f"  {count:>7} {now['readings']:>9} {now['seconds']:>9.3f} {1000 * now['seconds'] / now['readings']:>11.4f} "
+                    f"{now['peak']:>8.0f}")
+            record = {"case": case, "count": count, "after": now}
+            if args.baseline:
+                try:
+                    base = measure(case, count, args.baseline, args.data)
+                    line += (f" | {base['seconds']:>8.3f} {1000 * base['seconds'] / base['readings']:>10.4f} {base['peak']:>8.0f} "
+                             f"{base['seconds'] / now['seconds']:>7.1f}x")
+                    if case == "ident":
+                        difference = max(abs(a - b) for a, b in zip(now["values"], base["values"]))
+                        line += f"  max |Δe| {difference:.1e}"
+                    record["base"] = base
+                except RuntimeError as exc:
+                    line += f" | baseline failed: {exc}"
+            print(line, flush=True)
+            records.append(record)
+    if args.json:
+        args.json.write_text(json.dumps(records, indent=1, default=lambda v: None if isinstance(v, float) and not math.isfinite(v) else v))
+
+
+if __name__ == "__main__":
+    main()
