@@ -114,7 +114,9 @@ def prune(
     remaining = list(range(len(candidates)))
     basis: list[np.ndarray] = []
     kept_local: list[int] = []
-    residual = unit.copy()
+    # The Gram-Schmidt runs on R of unit = Q R (Householder): Q keeps lengths and angles, so every
+    # orthogonal part is the same, on a (candidates x candidates) matrix instead of (readings x candidates).
+    residual = np.linalg.qr(unit, mode="r") if unit.shape[0] > unit.shape[1] else unit.copy()
 
     def accept(local: int) -> None:
         vector = residual[:, local] / np.linalg.norm(residual[:, local])
