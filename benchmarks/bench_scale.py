@@ -53,10 +53,10 @@ experiment = load_experiment(sys.argv[2])
 per_setup = max(1, total // len(experiment.setups))
 setups = [dataclasses.replace(e, setup=dataclasses.replace(e.setup, samples=per_setup)) for e in experiment.setups]
 scaled = dataclasses.replace(experiment, setups=setups, limits=Limits(readings=max(total + 10, 100000)))
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 result = identify(scaled)
-seconds = time.perf_counter() - start
-print(json.dumps({"seconds": seconds, "readings": int(result.observed.size), "rms": float(result.final.residual_rms),
+seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+print(json.dumps({"seconds": seconds, "cpu": cpu, "readings": int(result.observed.size), "rms": float(result.final.residual_rms),
                   "values": result.values().tolist()}))
 """
 
@@ -101,10 +101,14 @@ with open(path, "w") as out:
 """.replace("NOISE", repr(NOISE))
 
 
-def run_measured(code_tree: Path, argv: list[str]) -> tuple[dict, float, float]:
-    """Run ``python argv`` with ``PYTHONPATH=code_tree``, reaped by ``os.wait4``: (its last JSON line, wall seconds, its own peak RSS MB)."""
-    env = dict(os.environ, PYTHONPATH=str(code_tree))
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+def run_measured(code_tree: Path, argv: list[str], cold: bool = False) -> tuple[dict, float, float, float]:
+    """Run ``python argv`` with ``PYTHONPATH=code_tree``, reaped by ``os.wait4``.
+
+    Returns its last JSON line, wall seconds, CPU seconds (user + system, every thread) and its
+    own peak RSS (MB). ``cold``: a fresh, empty compile cache (``KINCAL_CACHE_DIR``).
+    """
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        env = dict(os.environ, PYTHONPATH=str(code_tree), **({"KINCAL_CACHE_DIR": cache} if cold else {}))
         start = time.perf_counter()
         process = subprocess.Popen([sys.executable, *argv], env=env, stdout=out, stderr=err, text=True, cwd=code_tree)
         _, status, usage = os.wait4(process.pid, 0)
@@ -116,7 +120,7 @@ def run_measured(code_tree: Path, argv: list[str]) -> tuple[dict, float, float]:
     if process.returncode != 0:
         raise RuntimeError(f"{' '.join(argv[:3])} failed ({process.returncode}): {stderr.strip().splitlines()[-1:] or stdout[-300:]}")
     lines = [line for line in stdout.splitlines() if line.startswith("{")]
-    return (json.loads(lines[-1]) if lines else {"stdout": stdout}), wall, usage.ru_maxrss / 1024.0
+    return (json.loads(lines[-1]) if lines else {"stdout": stdout}), wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
 
 
 def csv_of(count: int, data: Path) -> Path:
@@ -127,17 +131,19 @@ def csv_of(count: int, data: Path) -> Path:
     return path
 
 
-def measure(case: str, count: int, code_tree: Path, data: Path) -> dict:
-    """One measurement: seconds (of ``identify``, or the whole calibrate process), wall, peak MB, readings."""
+def measure(case: str, count: int, code_tree: Path, data: Path, cold: bool) -> dict:
+    """One measurement: seconds and CPU seconds (of ``identify``, or the whole calibrate process), peak MB, readings."""
     if case == "ident":
-        result, wall, peak = run_measured(code_tree, ["-c", IDENT_CHILD, str(count), str(code_tree / "machines" / "tsai_pkm" / "paper_experiment.yaml")])
-        return {"seconds": result["seconds"], "wall": wall, "peak": peak, "readings": result["readings"], "rms": result["rms"], "values": result["values"]}
+        paper = str(code_tree / "machines" / "tsai_pkm" / "paper_experiment.yaml")
+        result, wall, _, peak = run_measured(code_tree, ["-c", IDENT_CHILD, str(count), paper], cold)
+        return {"seconds": result["seconds"], "cpu": result["cpu"], "wall": wall, "peak": peak, "readings": result["readings"],
+                "rms": result["rms"], "values": result["values"]}
     csv = csv_of(count, data)
     argv = ["-c", CALIBRATE_CHILD, "calibrate", str(code_tree / "machines" / "arm6r" / "arm6r.urdf"), str(csv), "--tip", "tool0", "--noise", "0.015mm"]
-    result, wall, peak = run_measured(code_tree, argv)
+    result, wall, cpu, peak = run_measured(code_tree, argv, cold)
     summary = result.get("stdout", "")
     residual = next((line for line in summary.splitlines() if line.startswith("position residual")), "")
-    return {"seconds": wall, "wall": wall, "peak": peak, "readings": 3 * count, "summary": residual}
+    return {"seconds": wall, "cpu": cpu, "wall": wall, "peak": peak, "readings": 3 * count, "summary": residual}
 
 
 def main() -> None:
@@ -146,28 +152,29 @@ def main() -> None:
     parser.add_argument("--sizes", nargs="+", type=int, default=[100, 1000, 10000, 100000],
                         help="readings (ident) or postures (calibrate)")
     parser.add_argument("--baseline", type=Path, help="a second code tree measured on the same data (e.g. the base commit's worktree)")
+    parser.add_argument("--cold", action="store_true", help="every child with an empty compile cache (the first run on a machine)")
     parser.add_argument("--data", type=Path, default=Path(tempfile.gettempdir()) / "kincal-bench-scale", help="where the CSVs are kept")
     parser.add_argument("--json", type=Path, help="also write every measurement here")
     args = parser.parse_args()
     args.data.mkdir(parents=True, exist_ok=True)
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; compile cache: {'empty per run' if args.cold else 'the default'}")
     records = []
     for case in args.case:
         what = "identify(), paper experiment, N readings" if case == "ident" else "kincal calibrate arm6r, N postures (3 N readings), whole process"
         print(f"\n{what}")
-        header = f"  {'N':>7} {'readings':>9} {'seconds':>9} {'ms/reading':>11} {'peak MB':>8}"
+        header = f"  {'N':>7} {'readings':>9} {'wall s':>8} {'CPU s':>8} {'ms/reading':>11} {'peak MB':>8}"
         if args.baseline:
-            header += f" | {'base s':>8} {'base ms/r':>10} {'base MB':>8} {'speed-up':>8}"
+            header += f" | {'base wall':>9} {'base CPU':>9} {'base MB':>8} {'CPU ratio':>9}"
         print(header, flush=True)
         for count in args.sizes:
-            now = measure(case, count, REPO, args.data)
-            line = (f"  {count:>7} {now['readings']:>9} {now['seconds']:>9.3f} {1000 * now['seconds'] / now['readings']:>11.4f} "
+            now = measure(case, count, REPO, args.data, args.cold)
+            line = (f"  {count:>7} {now['readings']:>9} {now['seconds']:>8.2f} {now['cpu']:>8.2f} {1000 * now['seconds'] / now['readings']:>11.4f} "
                     f"{now['peak']:>8.0f}")
             record = {"case": case, "count": count, "after": now}
             if args.baseline:
                 try:
-                    base = measure(case, count, args.baseline, args.data)
-                    line += (f" | {base['seconds']:>8.3f} {1000 * base['seconds'] / base['readings']:>10.4f} {base['peak']:>8.0f} "
-                             f"{base['seconds'] / now['seconds']:>7.1f}x")
+                    base = measure(case, count, args.baseline, args.data, args.cold)
+                    line += f" | {base['seconds']:>9.2f} {base['cpu']:>9.2f} {base['peak']:>8.0f} {base['cpu'] / now['cpu']:>8.1f}x"
                     if case == "ident":
                         difference = max(abs(a - b) for a, b in zip(now["values"], base["values"]))
                         line += f"  max |Δe| {difference:.1e}"
@@ -176,6 +183,7 @@ def main() -> None:
                     line += f" | baseline failed: {exc}"
             print(line, flush=True)
             records.append(record)
+    print(f"\nload average {os.getloadavg()[0]:.2f} at the end")
     if args.json:
         args.json.write_text(json.dumps(records, indent=1, default=lambda v: None if isinstance(v, float) and not math.isfinite(v) else v))
 

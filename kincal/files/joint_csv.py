@@ -172,11 +172,72 @@ def read_joint_csv(
     except ValueError as error:  # a NUL byte in the name
         raise MeasurementFileError(f"cannot read the measurement file: {error}", str(path)) from error
 
+    all_lines = text.splitlines()
+    found = _plain_table(all_lines)
+    if found is None:  # anything irregular: the checking reader finds it and names its line
+        header, table, lines = _checked_table(all_lines, path, joint_kinds, required)
+    else:
+        header, header_line, table, lines = found
+        _check_header(header, joint_kinds, required, f"{path}:{header_line}")
+    index = {name: i for i, name in enumerate(header)}
+    joint_names = tuple(name for name in header if name not in POSITION_COLUMNS + QUATERNION_COLUMNS)
+    scale = np.array([length if joint_kinds[name] == "length" else angle for name in joint_names])
+    joints = table[:, [index[name] for name in joint_names]] * scale
+    positions = table[:, [index[c] for c in POSITION_COLUMNS]] * length
+    quaternions = None
+    if "qw" in index:
+        quaternions = table[:, [index[c] for c in QUATERNION_COLUMNS]]
+        norms = np.linalg.norm(quaternions, axis=1)
+        bad = np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE
+        if bad.any():
+            first = int(np.argmax(bad))
+            raise MeasurementFileError(
+                f"the quaternion (qx, qy, qz, qw) has norm {norms[first]:.4g}, expected 1 (within {QUATERNION_NORM_TOLERANCE:g}); "
+                "check the column order (scalar last)", f"{path}:{lines[first]}",
+            )
+        quaternions = quaternions / norms[:, None]
+    return JointMeasurements(path, joint_names, joints, positions, quaternions, lines)
+
+
+
+def _plain_table(all_lines: list[str]) -> tuple[list[str], int, np.ndarray, np.ndarray] | None:
+    """The header, its line, the values (rows x columns) and the line of each row, read in bulk; None if anything is irregular.
+
+    The bulk read takes files without quotes whose every data row has the header's number of
+    fields, each a finite number within ±:data:`LARGEST_VALUE` (``float`` of the text, as the
+    checking reader reads it): no Python work per row beyond splitting. Any other file is
+    read by :func:`_checked_table`, which names the line at fault.
+    """
+    numbered = [(number, line) for number, line in enumerate(all_lines, start=1) if (stripped := line.strip()) and not stripped.startswith("#")]
+    if len(numbered) < 2 or any('"' in line for _, line in numbered):
+        return None
+    (header_line, header_text), data = numbered[0], numbered[1:]
+    header = [field.strip() for field in next(csv.reader([header_text]))]
+    texts = [line for _, line in data]
+    if any(line.count(",") != len(header) - 1 for line in texts):
+        return None
+    try:
+        values = np.array(list(map(float, ",".join(texts).split(","))), dtype=float)
+    except ValueError:
+        return None
+    if not (np.all(np.isfinite(values)) and np.all(np.abs(values) <= LARGEST_VALUE)):
+        return None
+    return header, header_line, values.reshape(len(texts), len(header)), np.array([number for number, _ in data], dtype=int)
+
+
+def _checked_table(
+    all_lines: list[str], path: Path, joint_kinds: Mapping[str, str], required: Sequence[str],
+) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Row by row, every check with its ``file:line``: the header, the values (rows x columns) and the line of each row.
+
+    Raises:
+        MeasurementFileError: see :func:`read_joint_csv`.
+    """
     header: list[str] | None = None
     header_line = 0
     rows: list[list[float]] = []
     lines: list[int] = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    for number, line in enumerate(all_lines, start=1):
         stripped = line.strip()
         if not stripped or stripped.startswith("#"):
             continue
@@ -195,26 +256,7 @@ def read_joint_csv(
         raise MeasurementFileError(f"no header row; expected joint columns then x,y,z[,qx,qy,qz,qw], e.g. {expected}", f"{path}:1")
     if not rows:
         raise MeasurementFileError("the file has a header but no data rows", f"{path}:{header_line}")
-
-    table = np.array(rows, dtype=float)
-    index = {name: i for i, name in enumerate(header)}
-    joint_names = tuple(name for name in header if name not in POSITION_COLUMNS + QUATERNION_COLUMNS)
-    scale = np.array([length if joint_kinds[name] == "length" else angle for name in joint_names])
-    joints = table[:, [index[name] for name in joint_names]] * scale
-    positions = table[:, [index[c] for c in POSITION_COLUMNS]] * length
-    quaternions = None
-    if "qw" in index:
-        quaternions = table[:, [index[c] for c in QUATERNION_COLUMNS]]
-        norms = np.linalg.norm(quaternions, axis=1)
-        bad = np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE
-        if bad.any():
-            first = int(np.argmax(bad))
-            raise MeasurementFileError(
-                f"the quaternion (qx, qy, qz, qw) has norm {norms[first]:.4g}, expected 1 (within {QUATERNION_NORM_TOLERANCE:g}); "
-                "check the column order (scalar last)", f"{path}:{lines[first]}",
-            )
-        quaternions = quaternions / norms[:, None]
-    return JointMeasurements(path, joint_names, joints, positions, quaternions, np.array(lines, dtype=int))
+    return header, np.array(rows, dtype=float), np.array(lines, dtype=int)
 
 
 def _check_header(header: list[str], joint_kinds: Mapping[str, str], required: Sequence[str], where: str) -> None:

@@ -157,8 +157,8 @@ def _solve(
         return difference if every else difference[rows]
 
     def residual_and_jacobian(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        readings, full = model.evaluate(_vector(size, kept, x), with_matrix=True)
-        return (observed - readings)[rows], (full[:, kept] if every else full[np.ix_(rows, kept)])
+        readings, jacobian = model.evaluate(_vector(size, kept, x), with_matrix=True, columns=kept)
+        return (observed - readings)[rows], (jacobian if every else jacobian[rows])
 
     scale = np.array([model.parameters[j].tolerance for j in kept])
     return linear, refine_nonlinear(residual_and_jacobian, linear.values, scale, sigma[rows], options.max_iterations, prior, residual)

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from kincal.errors import IdentifiabilityError, SolverError
+from kincal.identification.observability import tall_lstsq, triangle
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,7 @@ def _covariance(weighted: np.ndarray, residual_variance: float) -> np.ndarray:
     scale = np.linalg.norm(weighted, axis=0)
     if np.any(scale == 0.0):
         raise IdentifiabilityError("a kept parameter has a zero column in M")
-    _, s, vt = np.linalg.svd(weighted / scale, full_matrices=False)
+    _, s, vt = np.linalg.svd(triangle(weighted / scale), full_matrices=False)
     if s[-1] <= s[0] * 1e-14:
         raise IdentifiabilityError(f"the kept parameters are rank deficient (condition number {s[0] / max(s[-1], 1e-300):.2e})")
     inverse = (vt.T / s**2) @ vt
@@ -108,12 +109,12 @@ def solve_linear(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, pr
     weighted = matrix / sigma[:, None]
     if prior is not None:
         stacked = np.vstack([weighted * prior, np.eye(len(prior))])
-        values = np.linalg.lstsq(stacked, np.concatenate([observed / sigma, np.zeros(len(prior))]), rcond=None)[0] * prior
+        values = tall_lstsq(stacked, np.concatenate([observed / sigma, np.zeros(len(prior))])) * prior
         residual = observed - matrix @ values
         covariance, variance = _posterior(weighted, residual / sigma, prior)
         return Estimate(values, covariance, residual, variance, 1)
     scale = np.linalg.norm(weighted, axis=0)
-    values = np.linalg.lstsq(weighted / scale, observed / sigma, rcond=None)[0] / scale
+    values = tall_lstsq(weighted / scale, observed / sigma) / scale
     residual = observed - matrix @ values
     variance = _variance(residual / sigma, matrix.shape[1])
     return Estimate(values, _covariance(weighted, variance), residual, variance, 1)

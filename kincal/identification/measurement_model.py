@@ -157,7 +157,8 @@ class MeasurementModel:
         return self.evaluate(e, configurations)[0]
 
     def evaluate(
-        self, e: np.ndarray, configurations: list[np.ndarray] | None = None, eij: EijSource | None = None, with_matrix: bool = False
+        self, e: np.ndarray, configurations: list[np.ndarray] | None = None, eij: EijSource | None = None, with_matrix: bool = False,
+        columns: list[int] | None = None,
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """Readings and, optionally, ``M`` at errors ``e``.
 
@@ -166,10 +167,13 @@ class MeasurementModel:
             configurations: the real configurations (default: solved from ``e``).
             eij: where the EIJ comes from (default: exact at the real configurations).
             with_matrix: also return ``M`` (n x len(e)).
+            columns: only these columns of ``M`` (n x len(columns)), in this order; with none of
+                the machine's among them, no EIJ is computed.
         """
         e = np.asarray(e, dtype=float)
         machine_e = e[: self.n_machine]
-        state = self._machine_state(machine_e, configurations, eij, with_matrix)
+        machine_columns = columns is None or any(j < self.n_machine for j in columns)
+        state = self._machine_state(machine_e, configurations, eij, with_matrix and machine_columns)
         readings = np.empty(self.size)
         matrix = np.zeros((self.size, len(e))) if with_matrix else None
         start = 0
@@ -182,13 +186,14 @@ class MeasurementModel:
             else:
                 reading, d_twist, d_errors = derivatives(*arguments)
                 readings[start:end] = reading.reshape(-1)
-                if jacobian is None:
-                    jacobian = eij(q, setup.poses) if eij is not None else self.kinematics.eij(q, machine_e)
                 block = matrix[start:end].reshape(count, setup.instrument.reading_size, len(e))  # a view: filled in place
-                block[:, :, : self.n_machine] = d_twist @ jacobian
+                if machine_columns:
+                    if jacobian is None:
+                        jacobian = eij(q, setup.poses) if eij is not None else self.kinematics.eij(q, machine_e)
+                    block[:, :, : self.n_machine] = d_twist @ jacobian
                 block[:, :, setup.errors] = d_errors
             start = end
-        return readings, matrix
+        return readings, (matrix if matrix is None or columns is None else matrix[:, columns])
 
     def _machine_state(
         self, machine_e: np.ndarray, configurations: list[np.ndarray] | None, eij: EijSource | None, with_matrix: bool,

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kincal.errors import IdentifiabilityError
-from kincal.identification.observability import condition_number
+from kincal.identification.observability import condition_number, tall_lstsq, triangle
 from kincal.model.parameters import Parameter
 
 
@@ -116,7 +116,7 @@ def prune(
     kept_local: list[int] = []
     # The Gram-Schmidt runs on R of unit = Q R (Householder): Q keeps lengths and angles, so every
     # orthogonal part is the same, on a (candidates x candidates) matrix instead of (readings x candidates).
-    residual = np.linalg.qr(unit, mode="r") if unit.shape[0] > unit.shape[1] else unit.copy()
+    residual = triangle(unit).copy()
 
     def accept(local: int) -> None:
         vector = residual[:, local] / np.linalg.norm(residual[:, local])
@@ -144,7 +144,7 @@ def prune(
         accept(remaining[best])
     kept = sorted(candidates[k] for k in kept_local)
     merged = [candidates[local] for local in remaining]
-    all_coefficients = np.linalg.lstsq(matrix[:, kept], matrix[:, merged], rcond=None)[0] if merged else np.zeros((len(kept), 0))
+    all_coefficients = tall_lstsq(matrix[:, kept], matrix[:, merged]) if merged else np.zeros((len(kept), 0))
     kept_norms = norms[[candidates.index(k) for k in kept]]
     for column, local in enumerate(remaining):
         j = candidates[local]
