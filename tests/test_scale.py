@@ -1,0 +1,130 @@
+"""What makes identification scale to 10^5 readings gives the numbers it gave before (issue 15, item 2).
+
+Each speed-up is checked against an independent evaluation: CasADi's own call per point for the
+blocked batches, the virtual machine for the compiled code, numpy's SVD-based ``lstsq`` and SVD
+for the QR-reduced ones, the row-by-row CSV reader for the bulk one, a cold Newton solve for the
+warm-started one. No timing is asserted (``benchmarks/bench_scale.py`` measures them).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import MACHINES
+
+import kincal.model.kinematics as kinematics_module
+from kincal.errors import MeasurementFileError, SingularPoseError
+from kincal.files.joint_csv import read_joint_csv
+from kincal.identification.experiment import load_experiment
+from kincal.identification.measurement_model import MeasurementModel
+from kincal.identification.observability import condition_number, tall_lstsq, triangle
+from kincal.identification.pipeline import build_setups
+from kincal.model.batch import CHUNK, BatchFunction, block_sizes
+from kincal.model.kinematics import Kinematics
+
+PAPER = MACHINES / "tsai_pkm" / "paper_experiment.yaml"
+
+
+@pytest.mark.parametrize("count", [0, 1, 5, CHUNK - 1, CHUNK, CHUNK + 1, 3 * CHUNK + 77])
+def test_blocks_cover_every_point_once_with_few_sizes(count):
+    blocks = block_sizes(count)
+    covered = [i for start, points, _ in blocks for i in range(start, start + points)]
+    assert covered == list(range(count))
+    assert all(points <= size <= CHUNK and (size & (size - 1)) == 0 for _, points, size in blocks)
+    assert all(size == CHUNK for _, _, size in blocks[:-1])
+
+
+@pytest.mark.parametrize("count", [1, 3, CHUNK, CHUNK + 1, 2 * CHUNK + 45])
+def test_blocked_batch_equals_casadi_per_point(tsai, count):
+    machine, kinematics = tsai
+    rng = np.random.default_rng(count)
+    q = machine.home_configuration() + 0.01 * rng.standard_normal((count, kinematics.n_q))
+    e = 1e-4 * rng.standard_normal((count, kinematics.n_e))
+    function = kinematics.tool_function
+    rotation, position = BatchFunction(function)(count, q[:, :, None], e[:, :, None])
+    shared_rotation, _ = BatchFunction(function)(count, q[:, :, None], e[0][:, None])
+    for i in sorted({0, count // 2, count - 1}):
+        r, p = (np.array(v) for v in function(q[i], e[i]))
+        np.testing.assert_array_equal(rotation[i], r)
+        np.testing.assert_array_equal(position[i], p)
+        np.testing.assert_array_equal(shared_rotation[i], np.array(function(q[i], e[0])[0]))
+
+
+def test_large_batches_are_compiled_on_the_fly_with_the_same_numbers(tsai, tmp_path, monkeypatch):
+    machine, vm = tsai
+    monkeypatch.setattr(kinematics_module, "JIT_POINTS", 20)
+    q = machine.home_configuration() + 0.01 * np.random.default_rng(0).standard_normal((30, vm.n_q))
+    small = Kinematics(machine, cache_dir=tmp_path)
+    small.tool_pose(q[:10])
+    assert not list(tmp_path.glob("*.so"))  # below the threshold: the virtual machine
+    compiled = small.tool_pose(q)
+    assert [p.name.split("_")[:3] for p in tmp_path.glob("*.so")] == [["tsai", "pkm", "tool"]]
+    np.testing.assert_allclose(compiled, Kinematics(machine, jit=False).tool_pose(q), rtol=0, atol=1e-15)
+    monkeypatch.setenv("KINCAL_JIT", "0")
+    off = tmp_path / "off"
+    Kinematics(machine, cache_dir=off).tool_pose(q)
+    assert not off.exists()
+
+
+def test_conditioning_screen_still_finds_the_singular_pose(arm6r):
+    machine, kinematics = arm6r
+    good = np.eye(3)[None].repeat(4, axis=0)
+    bad = good.copy()
+    bad[2] = np.diag([1.0, 1.0, 1e-9])  # condition number 1e9 > the threshold 1e8
+    kinematics._check_conditioning(good, np.zeros((4, 1)), "test")
+    with pytest.raises(SingularPoseError, match=r"^sample 2: .* condition number 1e\+09 "):
+        kinematics._check_conditioning(bad, np.arange(4.0)[:, None], "test")
+
+
+def test_qr_reduced_least_squares_and_singular_values_equal_numpy():
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((5000, 7)) * np.logspace(0, 4, 7)
+    b = rng.standard_normal((5000, 2))
+    np.testing.assert_allclose(tall_lstsq(a, b), np.linalg.lstsq(a, b, rcond=None)[0], rtol=1e-10)
+    np.testing.assert_allclose(tall_lstsq(a, b[:, 0]), np.linalg.lstsq(a, b[:, 0], rcond=None)[0], rtol=1e-10)
+    deficient = np.column_stack([a, a[:, 0] + a[:, 1]])  # rank 7 of 8: the minimum-norm solution
+    np.testing.assert_allclose(tall_lstsq(deficient, b[:, 0]), np.linalg.lstsq(deficient, b[:, 0], rcond=None)[0], rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.svd(triangle(a), compute_uv=False), np.linalg.svd(a, compute_uv=False), rtol=1e-12)
+    assert condition_number(a) == pytest.approx(np.linalg.cond(a), rel=1e-10)
+
+
+def test_bulk_csv_read_equals_the_row_by_row_read(arm6r, tmp_path):
+    machine, _ = arm6r
+    names = list(machine.actuated)
+    rng = np.random.default_rng(4)
+    values = rng.standard_normal((50, len(names) + 3))
+    lines = ["# a comment", ",".join([*names, "x", "y", "z"]), ""] + [",".join(repr(float(v)) for v in row) for row in values]
+    plain = tmp_path / "plain.csv"
+    plain.write_text("\n".join(lines) + "\n")
+    quoted = tmp_path / "quoted.csv"  # quotes: read row by row by the csv module
+    quoted.write_text("\n".join(lines[:3] + [",".join(f'"{v!r}"' for v in row) for row in values.tolist()]) + "\n")
+    kinds = {name: "angle" for name in names}
+    fast, checked = read_joint_csv(plain, kinds, names), read_joint_csv(quoted, kinds, names)
+    np.testing.assert_array_equal(fast.joints, values[:, :-3])
+    np.testing.assert_array_equal(fast.positions, checked.positions)
+    np.testing.assert_array_equal(fast.lines, np.arange(4, 54))
+    np.testing.assert_array_equal(fast.lines, checked.lines)
+    broken = tmp_path / "broken.csv"
+    broken.write_text("\n".join(lines[:-1] + [lines[-1].replace(lines[-1].split(",")[2], "inf", 1)]) + "\n")
+    with pytest.raises(MeasurementFileError, match=r"column '.*': 'inf' is not a finite number") as error:
+        read_joint_csv(broken, kinds, names)
+    assert error.value.where.endswith("broken.csv:53")
+
+
+def test_warm_started_readings_and_matrix_equal_a_fresh_model(tsai):
+    _, kinematics = tsai
+    experiment = load_experiment(PAPER)
+    setups = build_setups(experiment, kinematics)
+    e = np.zeros(len(experiment.parameters))
+    e[[p.name for p in experiment.parameters].index("left_ground_axial")] = 50e-6
+    e[[p.name for p in experiment.parameters].index("back_torsion")] = np.radians(0.05)
+    warm = MeasurementModel(kinematics, setups, experiment.parameters)
+    warm.evaluate(0.5 * e, with_matrix=True)  # its next solve starts from here, unchecked
+    readings, matrix = warm.evaluate(e, with_matrix=True)
+    fresh_readings, fresh_matrix = MeasurementModel(kinematics, setups, experiment.parameters).evaluate(e, with_matrix=True)
+    np.testing.assert_allclose(readings, fresh_readings, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(matrix, fresh_matrix, rtol=0, atol=1e-12)
+    kept = [0, 5, len(e) - 1]
+    np.testing.assert_allclose(warm.evaluate(e, with_matrix=True, columns=kept)[1], matrix[:, kept], rtol=0, atol=0)
+    instrument_only = list(range(kinematics.n_e, len(e)))
+    np.testing.assert_array_equal(warm.evaluate(e, with_matrix=True, columns=instrument_only)[1], matrix[:, instrument_only])
