@@ -65,7 +65,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--report", type=Path, metavar="DIR",
                         help="also write results.json and report.html of the identification and the compensation into DIR "
                         "(simulated experiments: every strategy's residual on the true machine, with a radial-error plot per circle)")
-    parser.add_argument("--jit", action="store_true", help="compile the kinematics to C with the system compiler (cached on disk)")
+    parser.add_argument("--jit", action="store_true", default=None,
+                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
     parser.set_defaults(func=run)
 
 

@@ -22,7 +22,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="the tool pose in task coordinates (m; rotation-vector components in rad)")
     parser.add_argument("--tool", help="tool link, for a bare URDF")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    parser.add_argument("--jit", action="store_true", help="compile the kinematics to C with the system compiler (cached on disk)")
+    parser.add_argument("--jit", action="store_true", default=None,
+                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
     parser.set_defaults(func=run)
 
 

@@ -33,7 +33,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def add_planning_arguments(parser: argparse.ArgumentParser) -> None:
     """``--out`` and ``--jit``, shared by ``plan`` and ``design``."""
     parser.add_argument("--out", type=Path, help="write results.json and report.html into this folder")
-    parser.add_argument("--jit", action="store_true", help="compile the kinematics to C with the system compiler (cached on disk)")
+    parser.add_argument("--jit", action="store_true", default=None,
+                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
 
 
 def with_eij(experiment: Experiment, choice: str | None) -> Experiment:

@@ -38,7 +38,8 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                         help="held-out readings of the same set-ups, one <instrument>_<setup>.csv each: residual before and after calibration")
     parser.add_argument("--eij", choices=("exact", "grid"), help="override how the EIJ is obtained")
     parser.add_argument("--timings", action="store_true", help="print how the wall time splits")
-    parser.add_argument("--jit", action="store_true", help="compile the kinematics to C with the system compiler (cached on disk)")
+    parser.add_argument("--jit", action="store_true", default=None,
+                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
     parser.add_argument("--max-readings", type=int, metavar="N", help=f"allow up to N readings (default {MAX_READINGS:,}; docs/limits.md)")
     parser.add_argument("--max-grid-nodes", type=int, metavar="N", help=f"allow an EIJ grid of up to N nodes (default {MAX_GRID_NODES:,})")
     add_fitting_arguments(parser)
