@@ -24,6 +24,9 @@ from kincal.model.kinematics import Kinematics
 from kincal.model.parameters import Parameter
 from kincal.plugin.instrument import Instrument, Setup
 
+SAMPLE_BLOCK = 16384
+"""``M`` is built this many samples of a set-up at a time, so that their EIJ is the only one held."""
+
 EijSource = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """Given configurations (N, n_q) and commanded poses (N, 4, 4), the EIJ (N, 6, n_machine)."""
 
@@ -102,7 +105,7 @@ class MeasurementModel:
             tuple(BatchFunction(f, jit, kinematics.cache_dir) for f in _instrument_functions(s.instrument, s.setup)) for s in setups
         ]
         self._samples = [s.instrument.sample_values(s.setup) for s in setups]
-        self._cache: dict[str, tuple[bytes, list[list]]] = {}
+        self._cache: dict[str, tuple[bytes, list[tuple[np.ndarray, np.ndarray]]]] = {}
         self._last: list[np.ndarray] | None = None
 
     @property
@@ -172,12 +175,16 @@ class MeasurementModel:
         """
         e = np.asarray(e, dtype=float)
         machine_e = e[: self.n_machine]
-        machine_columns = columns is None or any(j < self.n_machine for j in columns)
-        state = self._machine_state(machine_e, configurations, eij, with_matrix and machine_columns)
+        wanted = np.arange(len(e)) if columns is None else np.asarray(columns, dtype=int)
+        output = np.full(len(e), -1)
+        output[wanted] = np.arange(len(wanted))  # column j of M -> its column in the result, or -1
+        machine_out = output[: self.n_machine]
+        machine_kept = machine_out >= 0
+        state = self._machine_state(machine_e, configurations)
         readings = np.empty(self.size)
-        matrix = np.zeros((self.size, len(e))) if with_matrix else None
+        matrix = np.zeros((self.size, len(wanted))) if with_matrix else None
         start = 0
-        for setup, (derivatives, reading_only), (q, pose, jacobian), sample in zip(self.setups, self._functions, state, self._samples):
+        for setup, (derivatives, reading_only), (q, pose), sample in zip(self.setups, self._functions, state, self._samples):
             count, end = len(q), start + setup.size
             extra = [sample[:, :, None]] if sample.shape[1] else []
             arguments = (count, pose[:, :3, 3:4], pose[:, :3, :3], e[setup.errors].reshape(-1, 1), *extra)
@@ -186,43 +193,38 @@ class MeasurementModel:
             else:
                 reading, d_twist, d_errors = derivatives(*arguments)
                 readings[start:end] = reading.reshape(-1)
-                block = matrix[start:end].reshape(count, setup.instrument.reading_size, len(e))  # a view: filled in place
-                if machine_columns:
-                    if jacobian is None:
-                        jacobian = eij(q, setup.poses) if eij is not None else self.kinematics.eij(q, machine_e)
-                    block[:, :, : self.n_machine] = d_twist @ jacobian
-                block[:, :, setup.errors] = d_errors
+                block = matrix[start:end].reshape(count, setup.instrument.reading_size, len(wanted))  # a view: filled in place
+                own = output[setup.errors]
+                block[:, :, own[own >= 0]] = d_errors[:, :, own >= 0]
+                for first in range(0, count, SAMPLE_BLOCK) if machine_kept.any() else ():  # the EIJ held a block at a time
+                    rows = slice(first, first + SAMPLE_BLOCK)
+                    jacobian = eij(q[rows], setup.poses[rows]) if eij is not None else self.kinematics.eij(q[rows], machine_e)
+                    block[rows, :, machine_out[machine_kept]] = d_twist[rows] @ jacobian[:, :, machine_kept]
             start = end
-        return readings, (matrix if matrix is None or columns is None else matrix[:, columns])
+        return readings, matrix
 
-    def _machine_state(
-        self, machine_e: np.ndarray, configurations: list[np.ndarray] | None, eij: EijSource | None, with_matrix: bool,
-    ) -> list[list]:
-        """Per set-up: ``[configurations, tool poses, exact EIJ or None]`` at ``machine_e``.
+    def _machine_state(self, machine_e: np.ndarray, configurations: list[np.ndarray] | None) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per set-up: the configurations and tool poses at ``machine_e``.
 
         The state of the model's own last solve is kept, and that of the nominal machine
-        (``machine_e = 0``: the registration-only fit, the "before" model), each with its EIJ
-        computed when first asked for: a fit that moves only the instruments' ES or evaluates
-        the readings and then ``M`` at one point solves the machine once. A new solve starts from the last one's
+        (``machine_e = 0``: the registration-only fit, the "before" model): a fit that moves
+        only the instruments' ES or evaluates the readings and then ``M`` at one point solves the
+        machine once. The EIJ is not kept (at 10^5 samples it is hundreds of MB): ``M`` is built
+        a block of :data:`SAMPLE_BLOCK` samples at a time. A new solve starts from the last one's
         configurations (a fit's next iterate is close to its last) and skips the singularity
         check that the first solve made (:meth:`configurations`); should Newton fail from there,
         it starts again from the nominal configurations.
         """
-        own = configurations is None and eij is None
+        own = configurations is None
         slot = "nominal" if not machine_e.any() else "last"
         cached = self._cache.get(slot)
         if own and cached is not None and cached[0] == machine_e.tobytes():
-            state = cached[1]
-        else:
-            if configurations is None:
-                configurations = self._solve(machine_e)
-            state = [[q, self.kinematics.tool_pose(q, machine_e), None] for q in configurations]
-            if own:
-                self._cache[slot] = (machine_e.tobytes(), state)
-        if with_matrix and eij is None:
-            for entry in state:
-                if entry[2] is None:
-                    entry[2] = self.kinematics.eij(entry[0], machine_e)
+            return cached[1]
+        if configurations is None:
+            configurations = self._solve(machine_e)
+        state = [(q, self.kinematics.tool_pose(q, machine_e)) for q in configurations]
+        if own:
+            self._cache[slot] = (machine_e.tobytes(), state)
         return state
 
     def _solve(self, machine_e: np.ndarray) -> list[np.ndarray]:
