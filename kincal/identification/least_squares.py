@@ -58,10 +58,10 @@ class Estimate:
 
 
 def _covariance(weighted: np.ndarray, residual_variance: float) -> np.ndarray:
-    scale = np.linalg.norm(weighted, axis=0)
+    scale = np.sqrt(np.einsum("ij,ij->j", weighted, weighted))  # column norms, without a copy of the matrix
     if np.any(scale == 0.0):
         raise IdentifiabilityError("a kept parameter has a zero column in M")
-    _, s, vt = np.linalg.svd(triangle(weighted / scale), full_matrices=False)
+    _, s, vt = np.linalg.svd(triangle(weighted) / scale, full_matrices=False)  # R of J D is R(J) D: scaled after the QR
     if s[-1] <= s[0] * 1e-14:
         raise IdentifiabilityError(f"the kept parameters are rank deficient (condition number {s[0] / max(s[-1], 1e-300):.2e})")
     inverse = (vt.T / s**2) @ vt
@@ -166,10 +166,14 @@ def refine_nonlinear(
     )
     if result.status <= 0:
         raise SolverError(f"nonlinear least squares did not converge: {result.message}")
-    residual, jacobian = evaluate(result.x)
+    x, evaluations = result.x, int(result.nfev)
+    del result  # its copy of the Jacobian: at 10^5 readings, memory the covariance needs
+    residual, jacobian = evaluate(x)
     weighted = jacobian / sigma[:, None]
+    cache.clear()
+    del jacobian
     if prior is not None:
         covariance, variance = _posterior(weighted, residual / sigma, prior)
-        return Estimate(result.x, covariance, residual, variance, int(result.nfev))
+        return Estimate(x, covariance, residual, variance, evaluations)
     variance = _variance(residual / sigma, len(start))
-    return Estimate(result.x, _covariance(weighted, variance), residual, variance, int(result.nfev))
+    return Estimate(x, _covariance(weighted, variance), residual, variance, evaluations)

@@ -110,13 +110,14 @@ def prune(
         raise IdentifiabilityError("every error source was pruned as unobservable")
 
     norms = np.linalg.norm(matrix[:, candidates], axis=0)
-    unit = matrix[:, candidates] / norms
+    # Everything below runs on R of unit = Q R (Householder; unit itself when not tall): Q keeps
+    # lengths and angles, so every orthogonal part, least-squares coefficient and condition
+    # number is the same, on a (candidates x candidates) matrix instead of (readings x candidates).
+    factor = triangle(matrix[:, candidates] / norms)
     remaining = list(range(len(candidates)))
     basis: list[np.ndarray] = []
     kept_local: list[int] = []
-    # The Gram-Schmidt runs on R of unit = Q R (Householder): Q keeps lengths and angles, so every
-    # orthogonal part is the same, on a (candidates x candidates) matrix instead of (readings x candidates).
-    residual = triangle(unit).copy()
+    residual = factor.copy()
 
     def accept(local: int) -> None:
         vector = residual[:, local] / np.linalg.norm(residual[:, local])
@@ -144,8 +145,10 @@ def prune(
         accept(remaining[best])
     kept = sorted(candidates[k] for k in kept_local)
     merged = [candidates[local] for local in remaining]
-    all_coefficients = tall_lstsq(matrix[:, kept], matrix[:, merged]) if merged else np.zeros((len(kept), 0))
-    kept_norms = norms[[candidates.index(k) for k in kept]]
+    kept_sorted = [candidates.index(k) for k in kept]
+    columns = factor * norms  # R of matrix[:, candidates]
+    all_coefficients = tall_lstsq(columns[:, kept_sorted], columns[:, remaining]) if merged else np.zeros((len(kept), 0))
+    kept_norms = norms[kept_sorted]
     for column, local in enumerate(remaining):
         j = candidates[local]
         coefficients = all_coefficients[:, column]
@@ -155,5 +158,4 @@ def prune(
         names = ", ".join(f"{parameters[k].name} ({c:+.3g})" for k, c in significant.items())
         steps.append(PruningStep(j, "correlated", f"orthogonal part {orthogonal:.1e} < {correlation_tolerance:g}: its effect is that of {names}", significant))
     steps.sort(key=lambda step: step.parameter)
-    kept_unit = matrix[:, kept] / np.linalg.norm(matrix[:, kept], axis=0)
-    return PruningResult(kept=kept, steps=steps, condition_number=condition_number(kept_unit), size=len(parameters))
+    return PruningResult(kept=kept, steps=steps, condition_number=condition_number(factor[:, kept_sorted]), size=len(parameters))
