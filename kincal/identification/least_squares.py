@@ -25,6 +25,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from kincal.errors import IdentifiabilityError, SolverError
+from kincal.identification.observability import tall_lstsq, triangle
 
 
 @dataclass(frozen=True)
@@ -57,10 +58,10 @@ class Estimate:
 
 
 def _covariance(weighted: np.ndarray, residual_variance: float) -> np.ndarray:
-    scale = np.linalg.norm(weighted, axis=0)
+    scale = np.sqrt(np.einsum("ij,ij->j", weighted, weighted))  # column norms, without a copy of the matrix
     if np.any(scale == 0.0):
         raise IdentifiabilityError("a kept parameter has a zero column in M")
-    _, s, vt = np.linalg.svd(weighted / scale, full_matrices=False)
+    _, s, vt = np.linalg.svd(triangle(weighted) / scale, full_matrices=False)  # R of J D is R(J) D: scaled after the QR
     if s[-1] <= s[0] * 1e-14:
         raise IdentifiabilityError(f"the kept parameters are rank deficient (condition number {s[0] / max(s[-1], 1e-300):.2e})")
     inverse = (vt.T / s**2) @ vt
@@ -108,12 +109,12 @@ def solve_linear(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, pr
     weighted = matrix / sigma[:, None]
     if prior is not None:
         stacked = np.vstack([weighted * prior, np.eye(len(prior))])
-        values = np.linalg.lstsq(stacked, np.concatenate([observed / sigma, np.zeros(len(prior))]), rcond=None)[0] * prior
+        values = tall_lstsq(stacked, np.concatenate([observed / sigma, np.zeros(len(prior))])) * prior
         residual = observed - matrix @ values
         covariance, variance = _posterior(weighted, residual / sigma, prior)
         return Estimate(values, covariance, residual, variance, 1)
     scale = np.linalg.norm(weighted, axis=0)
-    values = np.linalg.lstsq(weighted / scale, observed / sigma, rcond=None)[0] / scale
+    values = tall_lstsq(weighted / scale, observed / sigma) / scale
     residual = observed - matrix @ values
     variance = _variance(residual / sigma, matrix.shape[1])
     return Estimate(values, _covariance(weighted, variance), residual, variance, 1)
@@ -121,7 +122,7 @@ def solve_linear(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, pr
 
 def refine_nonlinear(
     residual_and_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], start: np.ndarray, scale: np.ndarray,
-    sigma: np.ndarray, max_iterations: int = 50, prior: np.ndarray | None = None,
+    sigma: np.ndarray, max_iterations: int = 50, prior: np.ndarray | None = None, residual: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Estimate:
     """Damped Gauss-Newton (trust region) on the full model.
 
@@ -133,6 +134,9 @@ def refine_nonlinear(
         max_iterations: the most model evaluations (each also evaluates the Jacobian).
         prior: the standard deviation of a zero-mean prior on each parameter, or None: the
             maximum a posteriori estimate, ``|W r|^2 + |x / p|^2`` minimised (:func:`solve_linear`).
+        residual: ``x -> y - model(x)`` alone, cheaper than ``residual_and_jacobian``: then the
+            solver's trial points are evaluated by it, and the Jacobian only at the points it
+            accepts (a rejected trial step costs no Jacobian).
 
     It stops when a step changes no parameter by more than 1e-10 of its scale.
 
@@ -149,7 +153,8 @@ def refine_nonlinear(
         return cache[key]
 
     def weighted_residual(x: np.ndarray) -> np.ndarray:
-        value = -evaluate(x)[0] / sigma
+        key = x.tobytes()
+        value = -(residual(x) if residual is not None and key not in cache else evaluate(x)[0]) / sigma
         return value if prior is None else np.concatenate([value, x / prior])
 
     def weighted_jacobian(x: np.ndarray) -> np.ndarray:
@@ -161,10 +166,14 @@ def refine_nonlinear(
     )
     if result.status <= 0:
         raise SolverError(f"nonlinear least squares did not converge: {result.message}")
-    residual, jacobian = evaluate(result.x)
+    x, evaluations = result.x, int(result.nfev)
+    del result  # its copy of the Jacobian: at 10^5 readings, memory the covariance needs
+    residual, jacobian = evaluate(x)
     weighted = jacobian / sigma[:, None]
+    cache.clear()
+    del jacobian
     if prior is not None:
         covariance, variance = _posterior(weighted, residual / sigma, prior)
-        return Estimate(result.x, covariance, residual, variance, int(result.nfev))
+        return Estimate(x, covariance, residual, variance, evaluations)
     variance = _variance(residual / sigma, len(start))
-    return Estimate(result.x, _covariance(weighted, variance), residual, variance, int(result.nfev))
+    return Estimate(x, _covariance(weighted, variance), residual, variance, evaluations)
