@@ -578,8 +578,8 @@ def test_a_million_samples_are_refused_before_any_work_with_the_estimate(tmp_pat
     from kincal.identification.pipeline import identify
 
     path = edited_paper(tmp_path, ("samples: 51}", "samples: 1000000}"))  # each of the three circles
-    pattern = (r"experiment.yaml: 3,000,000 readings \(3,000,000 samples\), 43 parameters, a 252-node EIJ grid: about 78.4 GB of memory and 75 min; "
-               r"that is more than the ceiling of 100,000 readings: measure fewer samples, or allow it with 'limits: \{readings: 3000000\}' "
+    pattern = (r"experiment.yaml: 3,000,000 readings \(3,000,000 samples\), 43 parameters, a 252-node EIJ grid: about 15.3 GB of memory and 10 min; "
+               r"that is more than the ceiling of 500,000 readings: measure fewer samples, or allow it with 'limits: \{readings: 3000000\}' "
                r"in the experiment or --max-readings 3000000$")
     raises(ConfigError, pattern, identify, load_experiment(path))
     status, out, err = cli(capsys, "run", path, "--out", tmp_path / "out")
@@ -598,7 +598,7 @@ def test_the_ceilings_are_set_by_the_experiment_and_overridden_by_the_flags(tmp_
     limited = tmp_path / "limited.yaml"
     limited.write_text(small_paper.read_text(encoding="utf-8") + "limits: {readings: 35}\n", encoding="utf-8")
     status, _, err = cli(capsys, "run", limited)
-    assert_one_line_error(status, err, r"36 readings \(36 samples\), 43 parameters: about 201 MB of memory and .*ceiling of 35 readings.*--max-readings 36$")
+    assert_one_line_error(status, err, r"36 readings \(36 samples\), 43 parameters: about 150 MB of memory and .*ceiling of 35 readings.*--max-readings 36$")
     status, _, err = cli(capsys, "run", limited, "--max-readings", "36")
     assert status == 0, err
     grid = edited_paper(tmp_path, name="grid.yaml")
@@ -606,6 +606,16 @@ def test_the_ceilings_are_set_by_the_experiment_and_overridden_by_the_flags(tmp_
     status, _, err = cli(capsys, "run", grid)
     assert_one_line_error(status, err, r"eij.shape: the EIJ grid \[6, 6, 7\] has 252 nodes, more than the ceiling of 251 .*--max-grid-nodes 252$")
     status, _, err = cli(capsys, "run", grid, "--max-readings=0")
+    assert_one_line_error(status, err, r"--max-readings takes a whole number >= 1, got 0$")
+
+
+def test_calibrate_takes_the_readings_ceiling_from_its_flag(tmp_path, capsys, arm_csv, quick_report):
+    readings = 3 * (len(arm_csv.read_text(encoding="utf-8").splitlines()) - 1)
+    status, _, err = cli(capsys, "calibrate", MACHINES / "arm6r" / "arm6r.urdf", arm_csv, "--tip", "tool0", "--max-readings", readings - 1)
+    assert_one_line_error(status, err, rf"{readings:,} readings .*more than the ceiling of {readings - 1:,} readings.*--max-readings {readings}$")
+    status, _, err = cli(capsys, "calibrate", MACHINES / "arm6r" / "arm6r.urdf", arm_csv, "--tip", "tool0", "--max-readings", readings)
+    assert status == 0, err
+    status, _, err = cli(capsys, "calibrate", MACHINES / "arm6r" / "arm6r.urdf", arm_csv, "--tip", "tool0", "--max-readings=0")
     assert_one_line_error(status, err, r"--max-readings takes a whole number >= 1, got 0$")
 
 
@@ -629,7 +639,7 @@ def test_a_large_estimate_is_printed_before_the_work(capsys, monkeypatch, small_
     status, out, err = cli(capsys, "run", small_paper)
     assert status == 0
     note = err.splitlines()[0]
-    assert re.fullmatch(r"kincal: note: 36 readings \(36 samples\), 43 parameters: about 201 MB of memory and 0.054 s \(an estimate; docs/limits.md\)", note), note
+    assert re.fullmatch(r"kincal: note: 36 readings \(36 samples\), 43 parameters: about 150 MB of memory and 0.0072 s \(an estimate; docs/limits.md\)", note), note
 
 
 def test_the_work_estimate_follows_its_documented_model(small_paper):
@@ -638,10 +648,10 @@ def test_the_work_estimate_follows_its_documented_model(small_paper):
 
     exact = estimate_work(load_experiment(small_paper))
     assert (exact.samples, exact.readings, exact.parameters, exact.grid_nodes) == (36, 36, 43, 0)
-    assert exact.memory == pytest.approx(0.2e9 + 24e3 * 36 + 48 * 36 * 43)
-    assert exact.seconds == pytest.approx(1.5e-3 * 36)
+    assert exact.memory == pytest.approx(0.15e9 + 4e3 * 36 + 24 * 36 * 43)
+    assert exact.seconds == pytest.approx(0.2e-3 * 36)
     grid = estimate_work(load_experiment(PAPER))
-    assert grid.grid_nodes == 252 and grid.seconds == pytest.approx(1.5e-3 * 153 + 0.4e-3 * 252)
+    assert grid.grid_nodes == 252 and grid.seconds == pytest.approx(0.2e-3 * 153 + 0.4e-3 * 252)
 
 
 # ----------------------------------------------------------------------------------- plausible values

@@ -16,9 +16,10 @@ from pathlib import Path
 from kincal.commands import registry_from
 from kincal.commands.fitting import add_fitting_arguments, fit_changes, folds
 from kincal.commands.run import print_warnings
-from kincal.errors import UnitError
+from kincal.errors import ConfigError, UnitError
 from kincal.files.joint_csv import unit_factor
 from kincal.files.units import ANGLE_UNITS, LENGTH_UNITS, parse_quantity
+from kincal.identification.limits import MAX_READINGS
 from kincal.identification.pipeline import check_strictly, fit_label
 from kincal.identification.postures import parse_fixed
 from kincal.instruments.motion_capture import DEFAULT_LEVER, DEFAULT_NOISE
@@ -52,6 +53,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                              "a laser tracker: about 0.01 mm); a bare number is metres")
     parser.add_argument("--angle-noise", help=f"1-sigma orientation noise for full poses (default noise / {DEFAULT_LEVER:g} m); a bare number is radians")
     parser.add_argument("--validate", type=Path, metavar="HELD_OUT.csv", help="held-out postures: residual before and after calibration")
+    parser.add_argument("--max-readings", type=int, metavar="N",
+                        help=f"allow up to N readings, 3 per position posture (default {MAX_READINGS:,}; docs/limits.md)")
     parser.add_argument("--seed", type=int, help="the same as --fold-seed")
     add_fitting_arguments(parser)
     parser.set_defaults(func=run)
@@ -72,10 +75,13 @@ def options_from(args: argparse.Namespace, fixed: dict[str, float]) -> SerialOpt
     """The calibration options of the command line."""
     fit = dataclasses.replace(SerialOptions().fit, **fit_changes(args))
     seed = args.fold_seed if args.fold_seed is not None else (args.seed or 0)
+    if args.max_readings is not None and args.max_readings < 1:
+        raise ConfigError(f"--max-readings takes a whole number >= 1, got {args.max_readings}")
     return SerialOptions(
         noise=_quantity(args.noise, "length", "--noise"),
         angle_noise=None if args.angle_noise is None else _quantity(args.angle_noise, "angle", "--angle-noise"),
         length_unit=args.length_unit, angle_unit=args.angle_unit, fixed=fixed, fit=fit, cross_validate=folds(args), seed=seed,
+        max_readings=args.max_readings,
     )
 
 

@@ -5,8 +5,8 @@ sensitivities, and ``M`` has one row per reading; an EIJ grid holds ``6 · n_e``
 and their interpolation per node. Measured on the bundled machines (``benchmarks/`` and
 ``docs/limits.md``), that is about
 
-    memory ≈ 0.2 GB + 24 kB · samples + 40 kB · grid nodes + 48 B · readings · parameters
-    time   ≈ (1.5 ms · samples + 0.4 ms · grid nodes) · (1 + K)      (K-fold cross-validation)
+    memory ≈ 0.15 GB + 4 kB · samples + 40 kB · grid nodes + 24 B · readings · parameters
+    time   ≈ (0.2 ms · samples + 0.4 ms · grid nodes) · (1 + K)      (K-fold cross-validation)
 
 on one core; an estimate to within a factor of about 3 (more for a very large machine). An
 identification past :data:`MAX_READINGS` readings or :data:`MAX_GRID_NODES` nodes is refused
@@ -26,8 +26,8 @@ from kincal.errors import ConfigError
 if TYPE_CHECKING:
     from kincal.identification.experiment import Experiment
 
-MAX_READINGS = 100_000
-"""Default ceiling on the scalar readings of an identification (about 2.5 GB and 3 min for a ball bar)."""
+MAX_READINGS = 500_000
+"""Default ceiling on the scalar readings of an identification (about 2.7 GB and 2 min for a ball bar)."""
 MAX_GRID_NODES = 50_000
 """Default ceiling on the nodes of an EIJ grid (about 2 GB and 20 s)."""
 NOTE_MEMORY = 1e9
@@ -35,11 +35,11 @@ NOTE_MEMORY = 1e9
 NOTE_SECONDS = 60.0
 """An estimate above this many seconds is printed before the work starts."""
 
-BASE_MEMORY = 0.2e9
-MEMORY_PER_SAMPLE = 24e3
+BASE_MEMORY = 0.15e9
+MEMORY_PER_SAMPLE = 4e3
 MEMORY_PER_NODE = 40e3
-MEMORY_PER_COEFFICIENT = 48.0
-SECONDS_PER_SAMPLE = 1.5e-3
+MEMORY_PER_COEFFICIENT = 24.0
+SECONDS_PER_SAMPLE = 0.2e-3
 SECONDS_PER_NODE = 0.4e-3
 
 

@@ -60,6 +60,8 @@ class SerialOptions:
         fit: the fit (serial defaults: pruning on the tolerance-scaled ``M``, 100 iterations).
         cross_validate: K of a K-fold cross-validation of the parameter sets, or None.
         seed: the shuffle of the folds.
+        max_readings: the ceiling on scalar readings (3 per position posture, 6 per pose), or None
+            for the default :data:`~kincal.identification.limits.MAX_READINGS`.
     """
 
     noise: float = 0.2e-3
@@ -70,6 +72,7 @@ class SerialOptions:
     fit: FitOptions = FitOptions(scale_by_tolerance=True, max_iterations=100)
     cross_validate: int | None = None
     seed: int = 0
+    max_readings: int | None = None
 
 
 @dataclass(frozen=True)
@@ -221,6 +224,7 @@ def experiment_document(machine: Machine, measurements: Path, options: SerialOpt
     }
     if options.cross_validate:
         fit_block["cross_validate"] = options.cross_validate
+    limits = {} if options.max_readings is None else {"limits": {"readings": options.max_readings}}
     return {
         "kincal_experiment": 1,
         "description": f"kincal calibrate: {machine.name} ({machine.root} -> {machine.tool}) from {Path(measurements).name}",
@@ -234,6 +238,7 @@ def experiment_document(machine: Machine, measurements: Path, options: SerialOpt
                     "scale_by_tolerance": fit.scale_by_tolerance},
         "solver": {"method": fit.solver, "max_iterations": fit.max_iterations},
         "fit": fit_block,
+        **limits,
     }
 
 
