@@ -7,7 +7,6 @@ against the URDF and every quantity's unit; nothing here touches CasADi (that is
 
 from __future__ import annotations
 
-import logging
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -29,6 +28,8 @@ from kincal.model.urdf_tree import check_tree
 TASK_COORDINATES = ("x", "y", "z", "rx", "ry", "rz")
 LOOP_TYPES = ("full", "position")
 SUPPORTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
+URDF_JOINT_TYPES = (*SUPPORTED_JOINT_TYPES, "floating", "planar")
+"""The joint types of the URDF format (read; the last two are refused when the machine is built)."""
 DEFAULT_TRANSLATION_TOLERANCE = 1e-4
 DEFAULT_ROTATION_TOLERANCE = 1e-3
 
@@ -192,45 +193,74 @@ class Machine:
 def read_urdf(path: Path) -> tuple[str, dict[str, Joint]]:
     """Read a URDF's joints (no meshes are needed or loaded).
 
+    The file is parsed with the standard library's ``xml.etree`` and checked by
+    :func:`~kincal.model.urdf_tree.check_tree` (names, links, tree, finite numbers); a joint is
+    then its ``type`` (``continuous`` read as ``revolute`` without limits), its ``origin``
+    ``T = [Rz(yaw) Ry(pitch) Rx(roll) | xyz]`` (identity when absent), its unit ``axis`` (x when
+    absent) and its ``limit`` ``(lower, upper)`` when both are given and ``upper > lower``.
+    ``tests/test_machine_files.py`` checks the result against yourdfpy on every bundled URDF
+    (yourdfpy itself is not imported here: it loads trimesh, half a second of every command).
+
     Returns:
         The root link and the joints by name.
 
     Raises:
         MachineDefinitionError: the file is missing or not a URDF.
     """
-    import yourdfpy
-
     if not is_file(path):
         raise MachineDefinitionError("URDF file not found", str(path))
-    try:  # checked here: yourdfpy logs XML errors to stderr and then retries in recovery mode
+    try:
         element = ElementTree.parse(path).getroot()
     except ElementTree.ParseError as exc:
         raise MachineDefinitionError(f"not a readable URDF: not XML ({exc})", f"{path}:{exc.position[0]}") from exc
-    if element.tag.rsplit("}", 1)[-1] != "robot":
+    if _local_tag(element.tag) != "robot":
         raise MachineDefinitionError(f"not a URDF: the root element is <{element.tag}>, expected <robot>", str(path))
     root = check_tree(element, path)
-    logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
-    try:
-        robot = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
-    except Exception as exc:  # yourdfpy/lxml raise many kinds; all mean "not a URDF"
-        first_line = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if isinstance(exc, KeyError):
-            first_line = f"an element lacks the attribute {exc}"
-        raise MachineDefinitionError(f"not a readable URDF: {first_line}", str(path)) from exc
     joints: dict[str, Joint] = {}
-    for raw in robot.robot.joints:
-        kind = "revolute" if raw.type == "continuous" else raw.type
-        origin = np.eye(4) if raw.origin is None else np.asarray(raw.origin, dtype=float)
-        axis = np.array([1.0, 0.0, 0.0]) if raw.axis is None else np.asarray(raw.axis, dtype=float)
-        norm = float(np.linalg.norm(axis))
-        if kind != "fixed" and norm < 1e-9:
-            raise MachineDefinitionError(f"joint '{raw.name}' has a zero axis", str(path))
-        limits = None
-        if raw.limit is not None and raw.type != "continuous" and raw.limit.lower is not None and raw.limit.upper is not None:
-            if raw.limit.upper > raw.limit.lower:
-                limits = (float(raw.limit.lower), float(raw.limit.upper))
-        joints[raw.name] = Joint(raw.name, kind, raw.parent, raw.child, origin, axis / (norm or 1.0), limits)
+    for raw in element:
+        if _local_tag(raw.tag) == "joint":
+            joint = _urdf_joint(raw, str(path))
+            joints[joint.name] = joint
     return root, joints
+
+
+def _local_tag(tag: str) -> str:
+    return tag.rsplit("}", 1)[-1]
+
+
+def _urdf_joint(raw: ElementTree.Element, where: str) -> Joint:
+    """One ``<joint>`` element (already checked by ``check_tree``) as a :class:`Joint`."""
+    from kincal.model.spatial import rpy_matrix
+
+    name = raw.attrib["name"]
+    declared = raw.attrib.get("type")
+    if declared not in URDF_JOINT_TYPES:
+        raise MachineDefinitionError(f"joint '{name}' has type {declared!r}; accepted: {', '.join(URDF_JOINT_TYPES)}", where)
+    children = {_local_tag(child.tag): child for child in reversed(list(raw))}  # the first of each tag, as URDF parsers read it
+    kind = "revolute" if declared == "continuous" else declared
+    origin = np.eye(4)
+    if "origin" in children:
+        origin[:3, 3] = _vector(children["origin"], "xyz")
+        origin[:3, :3] = rpy_matrix(*_vector(children["origin"], "rpy"))
+    axis = _vector(children["axis"], "xyz", (1.0, 0.0, 0.0)) if "axis" in children else np.array([1.0, 0.0, 0.0])
+    norm = float(np.linalg.norm(axis))
+    if kind != "fixed" and norm < 1e-9:
+        raise MachineDefinitionError(f"joint '{name}' has a zero axis", where)
+    limits = None
+    limit = children.get("limit")
+    if limit is not None and declared != "continuous" and "lower" in limit.attrib and "upper" in limit.attrib:
+        lower, upper = float(limit.attrib["lower"]), float(limit.attrib["upper"])
+        if upper > lower:
+            limits = (lower, upper)
+    parent = children["parent"].attrib["link"]
+    child = children["child"].attrib["link"]
+    return Joint(name, kind, parent, child, origin, axis / (norm or 1.0), limits)
+
+
+def _vector(element: ElementTree.Element, attribute: str, default: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+    """Three numbers of an attribute (checked finite by ``check_tree``), or the default when absent."""
+    text = element.attrib.get(attribute)
+    return np.array(default if text is None else [float(part) for part in text.split()], dtype=float)
 
 
 def _chain_to(link: str, root: str, joint_of_child: Mapping[str, Joint]) -> list[Joint]:
