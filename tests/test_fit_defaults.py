@@ -126,6 +126,27 @@ def test_robust_loss_and_selection_together_are_no_worse_than_either_alone(tiago
         assert (rms["select"], rms["huber"], rms["both"]) == pytest.approx((3.502e-3, 5.476e-3, 3.465e-3), rel=2e-3)
 
 
+@needs_tiago
+def test_a_rejection_that_predicts_worse_is_refused_and_said(tmp_path, capsys):
+    """TIAGo without posture 19 (0-based), ``--select cv --loss huber``: the robust fit flags 2 postures,
+    but the selected model fitted without them scores worse on the selection's folds, so they are kept,
+    and the terminal, results.json (``fit.rejection``) and the report say so."""
+    lines = (TIAGO / "train.csv").read_text(encoding="utf-8").splitlines()
+    assert lines[0].startswith("#") and lines[1].startswith("# Joint") and lines[2].startswith("torso_lift_joint")  # comments, header
+    del lines[3 + 19]
+    csv = tmp_path / "without_19.csv"
+    csv.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    status, out, err = run_cli(capsys, "calibrate", str(TIAGO / "tiago.urdf"), str(csv), "--tip", TIP, "--select", "cv", "--loss", "huber",
+                               "--out", str(tmp_path / "out"))
+    assert status == 0, err
+    rejection = json.loads((tmp_path / "out" / "results.json").read_text())["fit"]["rejection"]
+    assert rejection["samples"] == 2 and rejection["rejected"] is False
+    assert rejection["score_without"] > rejection["score_with"] > 0
+    assert "rejected rows" not in out
+    assert "the huber loss's 2 outlier sample(s) kept: fitted without them the selected model predicts worse" in out
+    assert "found 2 outlier sample(s); <b>kept</b>" in (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
+
+
 def test_with_select_cv_real_outliers_are_still_rejected(arm, tmp_path):  # noqa: F811
     """Rows that lost the beam (3, 2 and 0.5 mm off, 15 µm noise): the selection's folds confirm the rejection."""
     machine, _ = arm

@@ -120,3 +120,12 @@ def test_parameter_unit_is_never_reduced():
     assert Parameter("c", 1, "length", 1e-5, variable_kind="length", power=2).unit == "m/m^2"
     assert Parameter("c", 1, "ratio", 1e-5, variable_kind="length", power=1).unit == "1/m"
     assert Parameter("c", 1, "angle", 1e-5, variable_kind="angle", power=3).unit == "rad/rad^3"
+
+
+@pytest.mark.parametrize(("unit", "earlier"), [
+    ("m/m^2", "1/m"), ("m/m^3", "1/m^2"), ("rad/rad^2", "1/rad"), ("m/m", "m/m"), ("rad/m^2", "rad/m^2"), ("m", "m"),
+])
+def test_nc_files_of_kincal_0_1_0_keep_their_reduced_unit_spelling(unit, earlier):
+    from kincal.compensation.nc_parameters import earlier_spelling
+
+    assert earlier_spelling(unit) == earlier

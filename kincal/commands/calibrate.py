@@ -23,6 +23,7 @@ from kincal.identification.limits import MAX_READINGS
 from kincal.identification.pipeline import check_strictly, fit_label
 from kincal.identification.postures import parse_fixed
 from kincal.instruments.motion_capture import DEFAULT_LEVER, DEFAULT_NOISE
+from kincal.report.results import kept_outliers_line
 from kincal.serial.calibration import SerialCalibration, SerialOptions, calibrate, load_serial
 from kincal.serial.outputs import check_output_dir, write_outputs
 
@@ -147,6 +148,8 @@ def summary(calibration: SerialCalibration) -> str:
     rejected = [result.lines[k] for k in result.rejected_samples]
     if rejected:
         lines.append(f"rejected rows (file lines): {', '.join(map(str, rejected))}")
+    if (kept := kept_outliers_line(result)) is not None:
+        lines.append(kept)
     instrument, target = calibration.frames()
     lines.append("instrument -> base xyz (m): " + " ".join(f"{v:.6f}" for v in instrument[:3, 3])
                  + "; target on tip xyz (m): " + " ".join(f"{v:.6f}" for v in target[:3, 3]))

@@ -94,6 +94,15 @@ def write_nc_parameters(path: Path, compensation: Compensation, source: str = ""
     write_output(Path(path), nc_parameters_text(compensation, source, table), NC_MARKER, error=CompensationError)
 
 
+def earlier_spelling(unit: str) -> str:
+    """How kincal 0.1.0 wrote a unit ``U/U^k`` (k >= 2): reduced to ``1/U^(k-1)`` (``m/m^2`` was ``1/m``); others as they are."""
+    numerator, _, denominator = unit.partition("/")
+    base, _, power = denominator.partition("^")
+    if numerator == base and power.isdigit() and int(power) >= 2:
+        return f"1/{base}" if int(power) == 2 else f"1/{base}^{int(power) - 1}"
+    return unit
+
+
 def read_nc_parameters(path: Path, machine: Machine) -> Compensation:
     """Read an NC parameter file back, checking it against the machine.
 
@@ -173,7 +182,7 @@ def _parameter_entry(entry: Any, key: str, machine: Machine) -> tuple[int, float
     parameter = machine.parameters[i]
     if "index" in entry and entry["index"] != parameter.index:
         raise ConfigError(f"'{name}' has index {parameter.index} in the machine, the file says {entry['index']!r}", f"{key}.index")
-    if "unit" in entry and entry["unit"] != parameter.unit:
+    if "unit" in entry and entry["unit"] not in (parameter.unit, earlier_spelling(parameter.unit)):
         raise ConfigError(f"'{name}' is in {parameter.unit}, the file says {entry['unit']!r}", f"{key}.unit")
     value = entry["value"]
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):

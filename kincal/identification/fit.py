@@ -72,7 +72,8 @@ class Fit:
         selection: with ``select = cv``, the cross-validated score of each tolerance tried.
         rejection: with ``select = cv`` and a robust loss that rejected samples, the
             cross-validated score of the selected model fitted with them (``kept``) and without
-            them (``rejected``); they are rejected only if that scores lower.
+            them (``rejected``), and how many they were (``samples``); they are rejected only if
+            that scores lower.
     """
 
     options: FitOptions
@@ -271,7 +272,8 @@ def fit(
         # does fitting without them predict every reading better, on the selection's folds? (both least squares)
         least = replace(options, loss="linear")
         rejecting = choose_tolerance(model, observed, sigma, least, matrix, nominal, ~inliers, (options.correlation_tolerance,))[1]
-        rejection = {"kept": selection[options.correlation_tolerance], "rejected": rejecting[options.correlation_tolerance]}
+        rejection = {"kept": selection[options.correlation_tolerance], "rejected": rejecting[options.correlation_tolerance],
+                     "samples": int((~inliers).sum())}
         if not rejection["rejected"] < rejection["kept"]:
             inliers = np.ones(model.sample_count, dtype=bool)
     if not inliers.all():

@@ -126,6 +126,8 @@ class Identification:
         inliers: (samples,) the samples the fit used (a robust loss may reject some).
         robust_scale: with a robust loss, ``σ̂`` of the weighted residuals.
         selection: with ``select: cv``, the score of each pruning tolerance tried.
+        rejection: with ``select: cv`` and a robust loss that rejected samples, the check of that
+            rejection (:attr:`kincal.identification.fit.Fit.rejection`): kept only if it predicts better.
         training: residuals before and after on the training readings (every sample).
         validation: on held-out readings, or None.
         validation_source: what the held-out readings were.
@@ -159,6 +161,7 @@ class Identification:
     training: Evaluation
     robust_scale: float | None = None
     selection: dict[float, float] | None = None
+    rejection: dict[str, float] | None = None
     validation: Evaluation | None = None
     validation_source: str | None = None
     validation_model: MeasurementModel | None = None
@@ -452,7 +455,8 @@ def identify(
     result = Identification(
         experiment, kinematics, model, observed, sigma, nominal, matrix, fitted.pruning, fitted.linear, fitted.final, true_values,
         interpolation_error, nodes, fitted.options, fitted.before, fitted.before_kept, fitted.inliers,
-        evaluate(model, observed, fitted.before_values, fitted.values()), fitted.robust_scale, fitted.selection, lines=lines, choice=choice,
+        evaluate(model, observed, fitted.before_values, fitted.values()), fitted.robust_scale, fitted.selection, fitted.rejection,
+        lines=lines, choice=choice,
     )
     if held_out:
         result.validation_model = MeasurementModel(kinematics, held_setups, parameters)

@@ -380,6 +380,7 @@ def _summary(document: dict[str, Any]) -> dict[str, Any]:
     if ratio is None and variance is not None and variance >= 0:
         ratio = math.sqrt(variance)
     selection = fit.get("selection") if isinstance(fit.get("selection"), dict) else {}
+    rejection = fit.get("rejection") if isinstance(fit.get("rejection"), dict) else None
     serial = document.get("serial") if isinstance(document.get("serial"), dict) else {}
     residuals = document.get("residuals") or {}
     validation = residuals.get("validation") if isinstance(residuals.get("validation"), dict) else {}
@@ -404,6 +405,8 @@ def _summary(document: dict[str, Any]) -> dict[str, Any]:
         "solver": fit.get("solver"), "iterations": fit.get("iterations"),
         "select": {"cv": "cross-validation"}.get(fit.get("select"), fit.get("select")) if fit.get("select") not in (None, "none") else None,
         "selection": [{"tolerance": str(tolerance), "score": _fmt(score, 4)} for tolerance, score in selection.items()],
+        "rejection": None if rejection is None else {"samples": rejection.get("samples"), "rejected": rejection.get("rejected"),
+                                                     "with": _fmt(rejection.get("score_with"), 4), "without": _fmt(rejection.get("score_without"), 4)},
         "correlation_tolerance": _fmt(fit.get("correlation_tolerance", pruning.get("correlation_tolerance")), 3),
         "observability_ratio": _fmt(pruning.get("observability_ratio"), 3),
         "ratio": _fmt(ratio, 3) if ratio is not None else None,

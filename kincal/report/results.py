@@ -54,6 +54,14 @@ def _cross_validation(cv: CrossValidation) -> dict[str, Any]:
             "results": {name: {k: v for k, v in entry.items() if k != "distances"} for name, entry in cv.results.items()}}
 
 
+def _rejection(rejection: dict[str, float] | None) -> dict[str, Any] | None:
+    """``fit.rejection``: the robust loss's rejection under ``select: cv``, and whether cross-validation kept it."""
+    if rejection is None:
+        return None
+    return {"samples": rejection["samples"], "score_with": rejection["kept"], "score_without": rejection["rejected"],
+            "rejected": bool(rejection["rejected"] < rejection["kept"])}
+
+
 def _choice(choice: ModelChoice) -> dict[str, Any]:
     """``fit.choice``: what ``parameters: auto`` chose; ``scores`` the cross-validated held-out RMS of each candidate (m)."""
     scores = None if choice.cross_validation is None else {e["label"]: e["rms"] for e in choice.cross_validation.results.values()}
@@ -184,6 +192,7 @@ def results_document(result: Identification, command: str, serial: dict[str, Any
                 "outlier_k": options.outlier_k, "robust_scale": result.robust_scale, "select": experiment.fit.select,
                 "correlation_tolerance": options.correlation_tolerance,
                 "selection": None if result.selection is None else {repr(k): v for k, v in result.selection.items()},
+                "rejection": _rejection(result.rejection),
                 "choice": None if result.choice is None else _choice(result.choice)},
         "kept": [experiment.parameters[j].name for j in result.pruning.kept],
         "residual_rms": result.final.residual_rms,
@@ -280,6 +289,15 @@ def format_table(result: Identification) -> str:
     return "\n".join(lines)
 
 
+def kept_outliers_line(result: Identification) -> str | None:
+    """With ``select: cv``, a line when the robust loss's outliers were kept because rejecting them predicts worse; else None."""
+    rejection = result.rejection
+    if rejection is None or rejection["rejected"] < rejection["kept"]:
+        return None
+    return (f"the {result.options.loss} loss's {rejection['samples']} outlier sample(s) kept: fitted without them the selected model "
+            f"predicts worse on the selection's folds (score {rejection['rejected']:.4g} against {rejection['kept']:.4g}; fit.rejection)")
+
+
 def residual_lines(result: Identification) -> list[str]:
     """Per sample, RMS and max before (registration only) and after calibration: training, held-out, cross-validation (µm)."""
     def stats(name: str, evaluation: Evaluation) -> str:
@@ -294,6 +312,8 @@ def residual_lines(result: Identification) -> list[str]:
             lines.append("  held-out RMS per sample (µm): "
                          + ", ".join(f"{e['label']} {e['rms'] * 1e6:.4g}" for e in result.choice.cross_validation.results.values()))
     lines.append(stats("training", result.training))
+    if (kept := kept_outliers_line(result)) is not None:
+        lines.append(kept)
     if result.rejected_samples.size:
         lines.append(f"rejected by the {result.options.loss} loss: {result.rejected_samples.size} samples "
                      f"({', '.join(_sample_label(result, k) for k in result.rejected_samples[:10])}{', ...' if result.rejected_samples.size > 10 else ''})")
