@@ -8,6 +8,8 @@ warm-started one. No timing is asserted (``benchmarks/bench_scale.py`` measures 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import MACHINES
@@ -128,3 +130,69 @@ def test_warm_started_readings_and_matrix_equal_a_fresh_model(tsai):
     np.testing.assert_allclose(warm.evaluate(e, with_matrix=True, columns=kept)[1], matrix[:, kept], rtol=0, atol=0)
     instrument_only = list(range(kinematics.n_e, len(e)))
     np.testing.assert_array_equal(warm.evaluate(e, with_matrix=True, columns=instrument_only)[1], matrix[:, instrument_only])
+
+
+def _exponentials(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return x[0] * np.exp(-x[1] * t) + x[2] * np.exp(-x[3] * t)
+
+
+@pytest.mark.parametrize("start, noise", [((1.9, 0.52, 0.31, 3.1), 1e-3), ((1.0, 2.0, 2.0, 0.1), 1e-3), ((1.9, 0.52, 0.31, 3.1), 0.0)])
+def test_gauss_newton_refinement_reaches_scipys_trust_region_solution(start, noise):
+    """Two exponentials, from near the solution (Gauss-Newton alone) and far (the trust region takes over): scipy's optimum and covariance."""
+    from scipy.optimize import least_squares
+
+    from kincal.identification.least_squares import refine_nonlinear
+
+    t = np.linspace(0.0, 4.0, 400)
+    truth = np.array([2.0, 0.5, 0.3, 3.0])
+    sigma = np.full(t.size, 1e-3)
+    observed = _exponentials(truth, t) + noise * np.random.default_rng(3).standard_normal(t.size)
+
+    def jacobian(x):
+        return np.column_stack([np.exp(-x[1] * t), -x[0] * t * np.exp(-x[1] * t), np.exp(-x[3] * t), -x[2] * t * np.exp(-x[3] * t)])
+
+    evaluated = []
+
+    def residual_and_jacobian(x):
+        evaluated.append(x.copy())
+        return observed - _exponentials(x, t), jacobian(x)
+
+    estimate = refine_nonlinear(residual_and_jacobian, np.array(start), np.ones(4), sigma, 100)
+    reference = least_squares(lambda x: (_exponentials(x, t) - observed) / sigma, np.array(start), jac=lambda x: jacobian(x) / sigma[:, None],
+                              method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    np.testing.assert_allclose(estimate.values, reference.x, rtol=1e-9, atol=1e-12)
+    weighted = jacobian(reference.x) / sigma[:, None]
+    variance = float(reference.fun @ reference.fun) / (t.size - 4)
+    if noise:  # noise-free, the residual (and so the covariance) is round-off; the values are the truth
+        np.testing.assert_allclose(estimate.covariance, variance * np.linalg.inv(weighted.T @ weighted), rtol=1e-6, atol=0)
+    else:
+        np.testing.assert_allclose(estimate.values, truth, rtol=1e-12)
+    assert estimate.iterations >= 2 and np.array_equal(evaluated[-1], estimate.values)  # the estimate is the last evaluated point
+
+
+def test_trajectory_inverse_kinematics_equals_the_solve_from_home(tsai):
+    """Dense ball-bar circle (neighbours 0.3 mm apart): the anchored solve gives :meth:`solve_inverse`'s configurations with fewer steps."""
+    from kincal.model.batch import BatchFunction
+
+    _, kinematics = tsai
+    experiment = load_experiment(PAPER)
+    entry = experiment.setups[0]
+    poses = entry.instrument.poses(dataclasses.replace(entry.setup, samples=3000))
+    calls = []
+    original = BatchFunction.__call__
+
+    def counting(self, count, *inputs):
+        calls.append((self.function.name(), count))
+        return original(self, count, *inputs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(BatchFunction, "__call__", counting)
+        anchored = kinematics.solve_trajectory(poses)
+        used = sum(count for name, count in calls if name.endswith("ik_step"))
+        calls.clear()
+        home = kinematics.solve_inverse(poses)
+        plain = sum(count for name, count in calls if name.endswith("ik_step"))
+    np.testing.assert_allclose(anchored, home, rtol=0, atol=1e-12)
+    assert used < 0.75 * plain
+    coarse = poses[::60]  # 18 mm apart: from the home only, the same numbers exactly
+    np.testing.assert_array_equal(kinematics.solve_trajectory(coarse), kinematics.solve_inverse(coarse))

@@ -10,10 +10,13 @@ deviations scale with the noise actually present, not only with the datasheet. `
 is formed from the SVD of the column-scaled ``J`` for accuracy.
 
 The nonlinear refinement minimises the same weighted residual on the full model (Newton-solved
-kinematics, exact instrument equations) by a damped Gauss-Newton method (scipy's trust-region
-``least_squares(method="trf")``, of the Levenberg-Marquardt family, which also takes robust
-losses), with the exact ``M``
-at the current estimate as Jacobian, starting from the linear solution.
+kinematics, exact instrument equations), with the exact ``M`` at the current estimate as
+Jacobian, starting from the linear solution. That start is already within the linearisation
+error of the solution, so plain Gauss-Newton steps ``δ = -argmin |J δ + f|`` (``f`` the weighted
+model-minus-readings, ``J`` its Jacobian; a least-squares solve after a QR, :func:`tall_lstsq`)
+are taken first, each evaluating readings and ``M`` at one new point (one forward solve); should
+a step not lower the cost, scipy's trust-region ``least_squares(method="trf")`` (a damped
+Gauss-Newton of the Levenberg-Marquardt family) takes over from the last point.
 """
 
 from __future__ import annotations
@@ -26,6 +29,11 @@ from scipy.optimize import least_squares
 
 from kincal.errors import IdentifiabilityError, SolverError
 from kincal.identification.observability import tall_lstsq, triangle
+
+XTOL = 1e-10
+"""The refinement stops when a step changes the parameters by less than this fraction of their norm."""
+FTOL = 1e-14
+"""... or lowers the weighted cost by less than this fraction of it."""
 
 
 @dataclass(frozen=True)
@@ -124,7 +132,7 @@ def refine_nonlinear(
     residual_and_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], start: np.ndarray, scale: np.ndarray,
     sigma: np.ndarray, max_iterations: int = 50, prior: np.ndarray | None = None, residual: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> Estimate:
-    """Damped Gauss-Newton (trust region) on the full model.
+    """Gauss-Newton on the full model from the linear solution, the trust region should a step fail (module docstring).
 
     Args:
         residual_and_jacobian: ``x -> (y - model(x), d model / dx)`` (unweighted, SI).
@@ -138,7 +146,10 @@ def refine_nonlinear(
             solver's trial points are evaluated by it, and the Jacobian only at the points it
             accepts (a rejected trial step costs no Jacobian).
 
-    It stops when a step changes no parameter by more than 1e-10 of its scale.
+    It stops when a step would change the parameters by less than ``XTOL`` of their norm,
+    ``|δ| < XTOL (XTOL + |x|)`` (then the step is not taken: the point where readings and ``M``
+    were last evaluated is the estimate), or a step lowered the cost by less than ``FTOL`` of it;
+    the trust region, if it takes over, stops on the same tests (scipy's ``xtol``, ``ftol``).
 
     Raises:
         SolverError: the solver did not converge.
@@ -161,13 +172,39 @@ def refine_nonlinear(
         value = evaluate(x)[1] / sigma[:, None]
         return value if prior is None else np.vstack([value, np.diag(1.0 / prior)])
 
-    result = least_squares(
-        weighted_residual, start, jac=weighted_jacobian, method="trf", x_scale=scale, xtol=1e-10, ftol=1e-14, gtol=1e-14, max_nfev=max_iterations,
-    )
-    if result.status <= 0:
-        raise SolverError(f"nonlinear least squares did not converge: {result.message}")
-    x, evaluations = result.x, int(result.nfev)
-    del result  # its copy of the Jacobian: at 10^5 readings, memory the covariance needs
+    x, evaluations, converged = np.array(start, dtype=float), 1, False
+    f, jacobian = weighted_residual(x), weighted_jacobian(x)
+    cost = float(f @ f)
+    while True:  # Gauss-Newton from the linear solution
+        step = tall_lstsq(jacobian * scale, -f) * scale
+        if np.linalg.norm(step) < XTOL * (XTOL + np.linalg.norm(x)):
+            converged = True
+            break
+        if evaluations >= max_iterations:
+            break
+        trial = x + step
+        f_trial = weighted_residual(trial)
+        evaluations += 1
+        cost_trial = float(f_trial @ f_trial)
+        if not cost_trial <= cost:  # NaN too: the trust region takes over from x
+            break
+        x, f, decrease, cost = trial, f_trial, cost - cost_trial, cost_trial
+        jacobian = weighted_jacobian(x)
+        if decrease <= FTOL * (cost + decrease):
+            converged = True
+            break
+    del jacobian, f
+    if not converged:
+        if evaluations >= max_iterations:
+            raise SolverError(f"nonlinear least squares did not converge: {max_iterations} evaluations of the model reached")
+        result = least_squares(
+            weighted_residual, x, jac=weighted_jacobian, method="trf", x_scale=scale, xtol=XTOL, ftol=FTOL, gtol=1e-14,
+            max_nfev=max_iterations - evaluations,
+        )
+        if result.status <= 0:
+            raise SolverError(f"nonlinear least squares did not converge: {result.message}")
+        x, evaluations = result.x, evaluations + int(result.nfev)
+        del result  # its copy of the Jacobian: at 10^5 readings, memory the covariance needs
     residual, jacobian = evaluate(x)
     weighted = jacobian / sigma[:, None]
     cache.clear()
