@@ -234,7 +234,8 @@ def eij_source(experiment: Experiment, kinematics: Kinematics) -> tuple[EijGrid 
 def setup_model(experiment: Experiment, kinematics: Kinematics, entry: SetupEntry) -> SetupModel:
     """A set-up with its commanded poses and the NC's commands.
 
-    For a trajectory, the commands are the nominal inverse kinematics of its poses; for
+    For a trajectory, the commands are the nominal inverse kinematics of its poses
+    (:meth:`~kincal.model.kinematics.Kinematics.solve_trajectory`); for
     ``postures``, the measured actuated joint values, the passive joints by the nominal forward
     kinematics and the poses the nominal tool poses there.
 
@@ -250,7 +251,7 @@ def setup_model(experiment: Experiment, kinematics: Kinematics, entry: SetupEntr
             poses = kinematics.tool_pose(commands)
         else:
             poses = entry.instrument.poses(entry.setup)
-            commands = kinematics.solve_inverse(poses)
+            commands = kinematics.solve_trajectory(poses)
     except PoseError as exc:
         raise type(exc)(f"set-up '{entry.label}': {exc.message}", exc.pose, exc.sample, str(experiment.path)) from exc
     return SetupModel(entry.instrument, entry.setup, own, commands, poses)

@@ -31,7 +31,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from kincal.errors import ConvergenceError, OutsideWorkspaceError, SingularPoseError
+from kincal.errors import ConvergenceError, OutsideWorkspaceError, PoseError, SingularPoseError
 from kincal.model.batch import JIT_POINTS, BatchFunction, dense_function
 from kincal.model.compiled import compile_function
 from kincal.model.machine import Machine
@@ -39,6 +39,10 @@ from kincal.model.mobility import check_mobility, closure_rows_function
 from kincal.model.spatial import Pose, compose, inverse, rot_axis, rot_x, rot_y, rot_z, rotation_error, vee_antisymmetric
 
 TASK_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
+PATH_STRIDE = 16
+""":meth:`Kinematics.solve_trajectory`: one pose in this many is solved from the home."""
+PATH_REACH = 5e-3
+"""... and a pose this close to it (m of position, rad of rotation) from its solution."""
 
 
 @dataclass(frozen=True)
@@ -352,6 +356,49 @@ class Kinematics:
         )
         self._check_conditioning(jacobian, self.task_coordinates(poses), "inverse kinematics")
         return q
+
+    def solve_trajectory(self, poses: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
+        """Inverse kinematics of an ordered trajectory: the solutions of :meth:`solve_inverse`, fewer Newton steps.
+
+        Every :data:`PATH_STRIDE`-th pose (the anchors ``a``, ``b = a + PATH_STRIDE``) is solved
+        from the home, then every pose ``i`` within :data:`PATH_REACH` (m of position, rad of
+        rotation) of the anchors about it from their configurations interpolated,
+        ``q_a + (i - a) / PATH_STRIDE · (q_b - q_a)`` (the last anchor's alone past it), the
+        others from the home again. Newton converges quadratically, so from a start that close
+        it needs 1-2 steps instead of the 4-5 from the home, to the same 1e-14 solution on the
+        same branch; a trajectory too coarse to have such neighbours is solved from the home
+        only. Should either solve fail, all of it is solved again from the home, for
+        :meth:`solve_inverse`'s error and message.
+
+        Args:
+            poses: (N, 4, 4) target tool poses in the base frame, in trajectory order.
+            e: error vector of the model the NC believes in (zero: nominal).
+
+        Raises:
+            OutsideWorkspaceError, ConvergenceError, SingularPoseError: as :meth:`solve_inverse`.
+        """
+        poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
+        count = len(poses)
+        index = np.arange(count)
+        before = (index // PATH_STRIDE) * PATH_STRIDE
+        after = np.where(before + PATH_STRIDE < count, before + PATH_STRIDE, before)
+        near = np.zeros(count, dtype=bool)
+        if count >= 2 * PATH_STRIDE:
+            near = np.ones(count, dtype=bool)
+            for anchor in (before, after):
+                moved = np.linalg.norm(poses[:, :3, 3] - poses[anchor, :3, 3], axis=1)
+                turned = np.linalg.norm(rotation_error(poses[anchor, :3, :3], poses[:, :3, :3]), axis=1)
+                near &= (moved <= PATH_REACH) & (turned <= PATH_REACH)
+        if near.sum() < count // 2:
+            return self.solve_inverse(poses, e)
+        try:
+            anchors = self.solve_inverse(poses[::PATH_STRIDE], e)
+            weight = ((index - before) / PATH_STRIDE)[near, None]
+            guess = self._start(None, count)
+            guess[near] = (1.0 - weight) * anchors[before[near] // PATH_STRIDE] + weight * anchors[after[near] // PATH_STRIDE]
+            return self.solve_inverse(poses, e, guess=guess)
+        except PoseError:
+            return self.solve_inverse(poses, e)
 
     def solve_inverse_serial(self, poses: np.ndarray, e: np.ndarray | None = None, starts: int = 32, steps: int = 8, seed: int = 0) -> np.ndarray:
         """Inverse kinematics of a serial arm that does not depend on a good home, pose by pose.
