@@ -143,8 +143,9 @@ def refine_nonlinear(
         prior: the standard deviation of a zero-mean prior on each parameter, or None: the
             maximum a posteriori estimate, ``|W r|^2 + |x / p|^2`` minimised (:func:`solve_linear`).
         residual: ``x -> y - model(x)`` alone, cheaper than ``residual_and_jacobian``: then the
-            solver's trial points are evaluated by it, and the Jacobian only at the points it
-            accepts (a rejected trial step costs no Jacobian).
+            trust region's trial points are evaluated by it, and the Jacobian only at the points
+            it accepts (a rejected trial step costs no Jacobian); a Gauss-Newton step evaluates
+            both at once.
 
     It stops when a step would change the parameters by less than ``XTOL`` of their norm,
     ``|δ| < XTOL (XTOL + |x|)`` (then the step is not taken: the point where readings and ``M``
@@ -183,6 +184,7 @@ def refine_nonlinear(
         if evaluations >= max_iterations:
             break
         trial = x + step
+        evaluate(trial)  # readings and M at once: from the linear solution, a step is nearly always taken
         f_trial = weighted_residual(trial)
         evaluations += 1
         cost_trial = float(f_trial @ f_trial)

@@ -336,8 +336,8 @@ class Kinematics:
         """
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
         count = len(poses)
+        coordinates = self.task_coordinates(poses)  # for the workspace check and the messages
         if check_workspace and self.machine.workspace is not None:
-            coordinates = self.task_coordinates(poses)
             inside = self.machine.workspace.contains(coordinates)
             if not inside.all():
                 first = int(np.argmin(inside))
@@ -352,9 +352,9 @@ class Kinematics:
         jacobian = self._newton(
             q, np.arange(self.n_q),
             lambda x, rows: self._evaluate(self.inverse_step_function, len(rows), x[rows, :, None], _rows(errors, rows), rotations[rows], positions[rows]),
-            tolerance, "inverse kinematics did not converge (unreachable pose?)", self.task_coordinates(poses),
+            tolerance, "inverse kinematics did not converge (unreachable pose?)", coordinates,
         )
-        self._check_conditioning(jacobian, self.task_coordinates(poses), "inverse kinematics")
+        self._check_conditioning(jacobian, coordinates, "inverse kinematics")
         return q
 
     def solve_trajectory(self, poses: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
@@ -387,7 +387,8 @@ class Kinematics:
             near = np.ones(count, dtype=bool)
             for anchor in (before, after):
                 moved = np.linalg.norm(poses[:, :3, 3] - poses[anchor, :3, 3], axis=1)
-                turned = np.linalg.norm(rotation_error(poses[anchor, :3, :3], poses[:, :3, :3]), axis=1)
+                cosine = (np.einsum("nij,nij->n", poses[anchor, :3, :3], poses[:, :3, :3]) - 1.0) / 2.0  # (tr(R_a^T R) - 1) / 2
+                turned = np.arccos(np.clip(cosine, -1.0, 1.0))
                 near &= (moved <= PATH_REACH) & (turned <= PATH_REACH)
         if near.sum() < count // 2:
             return self.solve_inverse(poses, e)
@@ -506,17 +507,18 @@ class Kinematics:
         last_step = np.full(count, np.inf)
         for _ in range(max_iterations + 1):
             residual, derivative = step(q, active)
-            if keep_jacobian:
-                if jacobian is None:
-                    jacobian = np.zeros((count, *derivative.shape[1:]))
-                jacobian[active] = derivative
             size = np.max(np.abs(residual[:, :, 0]), axis=1) if residual.shape[1] else np.zeros(len(active))
             scale = 1.0 + np.max(np.abs(q[active]), axis=1)
             at_round_off = (last_step[active] <= 1e-14 * scale) & (size <= 1e-9 * scale)
             done = (size <= tolerance) | at_round_off
-            active, residual, derivative = active[~done], residual[~done], derivative[~done]
-            if not len(active):
+            if keep_jacobian:  # each pose's Jacobian at its solution, stored once
+                if jacobian is None:
+                    jacobian = np.zeros((count, *derivative.shape[1:]))
+                jacobian[active[done]] = derivative[done]
+            if done.all():
                 return jacobian
+            if done.any():  # else no copies
+                active, residual, derivative = active[~done], residual[~done], derivative[~done]
             if derivative.shape[1] == derivative.shape[2]:
                 try:
                     delta = np.linalg.solve(derivative, -residual)[:, :, 0]
@@ -526,7 +528,10 @@ class Kinematics:
                 delta = (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
             largest = np.max(np.abs(delta), axis=1, keepdims=True)
             delta *= np.minimum(1.0, 0.5 / np.maximum(largest, 1e-300))  # at most 0.5 (m or rad) per step
-            q[np.ix_(active, unknowns)] += delta
+            if len(active) == count and len(unknowns) == q.shape[1]:
+                q += delta
+            else:
+                q[np.ix_(active, unknowns)] += delta
             last_step[active] = np.max(np.abs(delta), axis=1)
             if not np.all(np.isfinite(q[active])):
                 break
@@ -550,7 +555,7 @@ class Kinematics:
             except np.linalg.LinAlgError:
                 inverse = None
             if inverse is not None:
-                bound = np.linalg.norm(jacobian, axis=(1, 2)) * np.linalg.norm(inverse, axis=(1, 2))
+                bound = np.sqrt(np.einsum("nij,nij->n", jacobian, jacobian) * np.einsum("nij,nij->n", inverse, inverse))  # |J|_F |J^-1|_F
                 suspects = np.flatnonzero(~(bound <= threshold))  # NaN is a suspect
         if not suspects.size:
             return
