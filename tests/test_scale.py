@@ -168,6 +168,11 @@ def test_gauss_newton_refinement_reaches_scipys_trust_region_solution(start, noi
     else:
         np.testing.assert_allclose(estimate.values, truth, rtol=1e-12)
     assert estimate.iterations >= 2 and np.array_equal(evaluated[-1], estimate.values)  # the estimate is the last evaluated point
+    evaluated.clear()  # a first (chord) step with a Jacobian 1 % off: the same optimum, and no Jacobian asked for at the start
+    chord = refine_nonlinear(residual_and_jacobian, np.array(start), np.ones(4), sigma, 100, approximate=1.01 * jacobian(np.array(start)),
+                             residual=lambda x: observed - _exponentials(x, t))
+    np.testing.assert_allclose(chord.values, reference.x, rtol=1e-9, atol=1e-12)
+    assert not any(np.array_equal(x, start) for x in evaluated)
 
 
 def test_trajectory_inverse_kinematics_equals_the_solve_from_home(tsai):

@@ -169,7 +169,9 @@ def _solve(
         return (observed - readings)[rows], (jacobian if every else jacobian[rows])
 
     scale = np.array([model.parameters[j].tolerance for j in kept])
-    return linear, refine_nonlinear(residual_and_jacobian, linear.values, scale, sigma[rows], options.max_iterations, prior, residual)
+    return linear, refine_nonlinear(
+        residual_and_jacobian, linear.values, scale, sigma[rows], options.max_iterations, prior, residual, approximate=matrix[np.ix_(rows, kept)],
+    )
 
 
 def _leverage(jacobian: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:

@@ -131,6 +131,7 @@ def solve_linear(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, pr
 def refine_nonlinear(
     residual_and_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], start: np.ndarray, scale: np.ndarray,
     sigma: np.ndarray, max_iterations: int = 50, prior: np.ndarray | None = None, residual: Callable[[np.ndarray], np.ndarray] | None = None,
+    approximate: np.ndarray | None = None,
 ) -> Estimate:
     """Gauss-Newton on the full model from the linear solution, the trust region should a step fail (module docstring).
 
@@ -146,6 +147,10 @@ def refine_nonlinear(
             trust region's trial points are evaluated by it, and the Jacobian only at the points
             it accepts (a rejected trial step costs no Jacobian); a Gauss-Newton step evaluates
             both at once.
+        approximate: an approximation of ``d model / dx`` at ``start`` (the ``M`` the linear
+            solution was solved with): the first step is taken with it (a chord step), so that
+            no ``M`` is evaluated at the start; every later step, and the test that the
+            solution is reached, use the exact one.
 
     It stops when a step would change the parameters by less than ``XTOL`` of their norm,
     ``|δ| < XTOL (XTOL + |x|)`` (then the step is not taken: the point where readings and ``M``
@@ -174,11 +179,19 @@ def refine_nonlinear(
         return value if prior is None else np.vstack([value, np.diag(1.0 / prior)])
 
     x, evaluations, converged = np.array(start, dtype=float), 1, False
-    f, jacobian = weighted_residual(x), weighted_jacobian(x)
+    f = weighted_residual(x)
+    exact = approximate is None
+    if exact:
+        jacobian = weighted_jacobian(x)
+    else:  # the first step with the linear fit's M: no M evaluated at the start
+        jacobian = approximate / sigma[:, None] if prior is None else np.vstack([approximate / sigma[:, None], np.diag(1.0 / prior)])
     cost = float(f @ f)
     while True:  # Gauss-Newton from the linear solution
         step = tall_lstsq(jacobian * scale, -f) * scale
         if np.linalg.norm(step) < XTOL * (XTOL + np.linalg.norm(x)):
+            if not exact:  # only the exact M can tell that x is the solution
+                jacobian, exact = weighted_jacobian(x), True
+                continue
             converged = True
             break
         if evaluations >= max_iterations:
@@ -192,9 +205,10 @@ def refine_nonlinear(
             break
         x, f, decrease, cost = trial, f_trial, cost - cost_trial, cost_trial
         jacobian = weighted_jacobian(x)
-        if decrease <= FTOL * (cost + decrease):
+        if exact and decrease <= FTOL * (cost + decrease):
             converged = True
             break
+        exact = True
     del jacobian, f
     if not converged:
         if evaluations >= max_iterations:
