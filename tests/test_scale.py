@@ -21,19 +21,20 @@ from kincal.identification.experiment import load_experiment
 from kincal.identification.measurement_model import MeasurementModel
 from kincal.identification.observability import condition_number, tall_lstsq, triangle
 from kincal.identification.pipeline import build_setups
-from kincal.model.batch import CHUNK, BatchFunction, block_sizes
+from kincal.model.batch import CHUNK, COMPILED_CHUNK, BatchFunction, block_sizes
 from kincal.model.kinematics import Kinematics
 
 PAPER = MACHINES / "tsai_pkm" / "paper_experiment.yaml"
 
 
-@pytest.mark.parametrize("count", [0, 1, 5, CHUNK - 1, CHUNK, CHUNK + 1, 3 * CHUNK + 77])
-def test_blocks_cover_every_point_once_with_few_sizes(count):
-    blocks = block_sizes(count)
+@pytest.mark.parametrize("chunk", [CHUNK, COMPILED_CHUNK])
+@pytest.mark.parametrize("count", [0, 1, 5, CHUNK - 1, CHUNK, CHUNK + 1, 3 * CHUNK + 77, 3 * COMPILED_CHUNK + 77])
+def test_blocks_cover_every_point_once_with_few_sizes(count, chunk):
+    blocks = block_sizes(count, chunk)
     covered = [i for start, points, _ in blocks for i in range(start, start + points)]
     assert covered == list(range(count))
-    assert all(points <= size <= CHUNK and (size & (size - 1)) == 0 for _, points, size in blocks)
-    assert all(size == CHUNK for _, _, size in blocks[:-1])
+    assert all(points <= size <= chunk and (size & (size - 1)) == 0 for _, points, size in blocks)
+    assert all(size == chunk for _, _, size in blocks[:-1])
 
 
 @pytest.mark.parametrize("count", [1, 3, CHUNK, CHUNK + 1, 2 * CHUNK + 45])
@@ -62,6 +63,10 @@ def test_large_batches_are_compiled_on_the_fly_with_the_same_numbers(tsai, tmp_p
     compiled = small.tool_pose(q)
     assert [p.name.split("_")[:3] for p in tmp_path.glob("*.so")] == [["tsai", "pkm", "tool"]]
     np.testing.assert_allclose(compiled, Kinematics(machine, jit=False).tool_pose(q), rtol=0, atol=1e-15)
+    many = machine.home_configuration() + 0.01 * np.random.default_rng(1).standard_normal((2 * COMPILED_CHUNK + 77, vm.n_q))
+    batch = small._batches[small.tool_function.name()]
+    assert batch.chunk == COMPILED_CHUNK  # compiled: blocks of COMPILED_CHUNK, the remainder padded
+    np.testing.assert_allclose(small.tool_pose(many), Kinematics(machine, jit=False).tool_pose(many), rtol=0, atol=1e-15)
     monkeypatch.setenv("KINCAL_JIT", "0")
     off = tmp_path / "off"
     Kinematics(machine, cache_dir=off).tool_pose(q)

@@ -21,16 +21,20 @@ that grow with its size (about 0.05 s for 256 points of the Tsai PKM's sensitivi
 8,192, 11 s for 33,334), while evaluating in blocks of 256 is as fast as in one block: so a batch
 is evaluated in blocks of :data:`CHUNK` and a remainder padded to a power of two, and at most
 ``log2(CHUNK) + 1`` mapped functions are ever built per function, whatever the batch sizes."""
+COMPILED_CHUNK = 1024
+"""The block of a compiled function: its map costs little to build, and each evaluation of a block
+starts CasADi's threads, so that 1,024 points a block evaluate the Tsai PKM's forward step and tool
+pose about 1.5 times as fast as 256 (``benchmarks/bench_scale.py``)."""
 
 
-def block_sizes(count: int) -> list[tuple[int, int, int]]:
+def block_sizes(count: int, chunk: int = CHUNK) -> list[tuple[int, int, int]]:
     """``(start, points, mapped size)`` of the blocks that evaluate ``count`` points.
 
-    Full blocks of :data:`CHUNK`, then the remainder in one block of the smallest power of two
-    that holds it (the extra points repeat its last one).
+    Full blocks of ``chunk`` (a power of two), then the remainder in one block of the smallest
+    power of two that holds it (the extra points repeat its last one).
     """
-    blocks = [(start, CHUNK, CHUNK) for start in range(0, count - count % CHUNK, CHUNK)]
-    rest = count % CHUNK
+    blocks = [(start, chunk, chunk) for start in range(0, count - count % chunk, chunk)]
+    rest = count % chunk
     if rest:
         blocks.append((count - rest, rest, 1 << (rest - 1).bit_length()))
     return blocks
@@ -41,8 +45,9 @@ class BatchFunction:
 
     A mapped function reads and writes column-major blocks ``rows x (count * cols)``, which are
     the C-ordered arrays ``(count * cols, rows)``: numpy arrays are handed over without
-    conversion through CasADi matrices. A batch is evaluated in blocks (:func:`block_sizes`);
-    the mapped function of each block size is built once.
+    conversion through CasADi matrices. A batch is evaluated in blocks (:func:`block_sizes`) of
+    :data:`CHUNK` points, :data:`COMPILED_CHUNK` once compiled; the mapped function of each block
+    size is built once.
 
     Args:
         function: a function whose outputs are dense.
@@ -58,6 +63,7 @@ class BatchFunction:
         self.jit_points = jit_points if os.environ.get("KINCAL_JIT", "1") != "0" else None
         self.cache_dir = cache_dir
         self._mapped: dict[int, tuple[ca.Function, object, object]] = {}
+        self.chunk = CHUNK
 
     def _compile(self) -> None:
         """Replace the function by its compiled code, once (:attr:`jit_points`)."""
@@ -67,6 +73,7 @@ class BatchFunction:
         except (CompilerError, OSError):  # no compiler, or no writable cache: the VM gives the same numbers
             return
         self._mapped = {}
+        self.chunk = COMPILED_CHUNK
 
     def _block(self, size: int) -> tuple[object, object]:
         if size not in self._mapped:
@@ -92,7 +99,7 @@ class BatchFunction:
         shapes = [self.function.size_out(index) for index in range(self.function.n_out())]
         outputs = [np.empty((count * cols, rows)) for rows, cols in shapes]
         shared_blocks: dict[int, list[np.ndarray]] = {}
-        for start, points, size in block_sizes(count):
+        for start, points, size in block_sizes(count, self.chunk):
             buffer, run = self._block(size)
             if size not in shared_blocks:  # a shared input repeated over the block, once per block size
                 shared_blocks[size] = [np.ascontiguousarray(np.tile(a, (size, 1))) if shared else None for a, _, shared in arguments]
