@@ -23,6 +23,7 @@ from kincal.identification.observability import condition_number, tall_lstsq, tr
 from kincal.identification.pipeline import build_setups
 from kincal.model.batch import CHUNK, COMPILED_CHUNK, BatchFunction, block_sizes
 from kincal.model.kinematics import Kinematics
+from kincal.model.spatial import rotation_error
 
 PAPER = MACHINES / "tsai_pkm" / "paper_experiment.yaml"
 
@@ -206,3 +207,27 @@ def test_trajectory_inverse_kinematics_equals_the_solve_from_home(tsai):
     assert used < 0.75 * plain
     coarse = poses[::60]  # 18 mm apart: from the home only, the same numbers exactly
     np.testing.assert_array_equal(kinematics.solve_trajectory(coarse), kinematics.solve_inverse(coarse))
+
+
+@pytest.mark.parametrize("rows", [1, 3])
+def test_projected_eij_equals_the_weights_times_the_eij(tsai, rows):
+    """``G · EIJ[:, columns]`` with the weights inside the adjoint solve: the product of the full EIJ, and finite differences of the tool pose."""
+    machine, kinematics = tsai
+    rng = np.random.default_rng(rows)
+    commands = machine.home_configuration()[kinematics.actuated_index] + 0.02 * rng.standard_normal((7, len(kinematics.actuated_index)))
+    e = 1e-4 * rng.standard_normal(kinematics.n_e)
+    q = kinematics.solve_forward(commands, e)
+    weights = rng.standard_normal((7, rows, 6))
+    columns = np.array([0, 4, 9, kinematics.n_e - 1])
+    projected = kinematics.projected_eij(q, weights, e, columns)
+    np.testing.assert_allclose(projected, weights @ kinematics.eij(q, e)[:, :, columns], rtol=1e-12, atol=1e-14)
+    step = 1e-6  # central differences of the real machine's tool pose at the same commands
+    for k, column in enumerate(columns):
+        plus, minus = e.copy(), e.copy()
+        plus[column] += step
+        minus[column] -= step
+        tp = kinematics.tool_pose(kinematics.solve_forward(commands, plus, guess=q), plus)
+        tm = kinematics.tool_pose(kinematics.solve_forward(commands, minus, guess=q), minus)
+        dp = (tp[:, :3, 3] - tm[:, :3, 3]) / (2 * step)
+        dw = np.stack([rotation_error(b, a) for a, b in zip(tp[:, :3, :3], tm[:, :3, :3])]) / (2 * step)
+        np.testing.assert_allclose(projected[:, :, k], np.einsum("nrk,nk->nr", weights, np.hstack([dp, dw])), rtol=1e-6, atol=1e-8)

@@ -198,8 +198,10 @@ class MeasurementModel:
                 block[:, :, own[own >= 0]] = d_errors[:, :, own >= 0]
                 for first in range(0, count, SAMPLE_BLOCK) if machine_kept.any() else ():  # the EIJ held a block at a time
                     rows = slice(first, first + SAMPLE_BLOCK)
-                    jacobian = eij(q[rows], setup.poses[rows]) if eij is not None else self.kinematics.eij(q[rows], machine_e)
-                    block[rows, :, machine_out[machine_kept]] = d_twist[rows] @ jacobian[:, :, machine_kept]
+                    if eij is not None:
+                        block[rows, :, machine_out[machine_kept]] = d_twist[rows] @ eij(q[rows], setup.poses[rows])[:, :, machine_kept]
+                    else:  # d reading/d twist brought inside the EIJ's adjoint solve (Kinematics.projected_eij)
+                        block[rows, :, machine_out[machine_kept]] = self.kinematics.projected_eij(q[rows], d_twist[rows], machine_e, np.flatnonzero(machine_kept))
             start = end
         return readings, matrix
 

@@ -268,6 +268,23 @@ class Kinematics:
         n_a = len(self.actuated_index)
         return Sensitivity(eij=d[:, :, n_a:], actuators=d[:, :, :n_a])
 
+    def projected_eij(self, q: np.ndarray, weights: np.ndarray, e: np.ndarray | None = None, columns: np.ndarray | None = None) -> np.ndarray:
+        """``G · EIJ[:, columns]`` (N, r, len(columns)) for weights ``G`` (N, r, 6), e.g. the readings' ``d reading / d twist``.
+
+        ``G J = G D - (A^-T C^T G^T)^T B`` (:meth:`sensitivity`'s formula with the weights brought
+        inside): ``r`` right-hand sides instead of 6, and only the wanted columns of ``B`` and ``D``.
+        """
+        q = np.atleast_2d(q)
+        wanted = np.arange(self.n_e) if columns is None else np.asarray(columns, dtype=int)
+        a, b, c, d = self._evaluate(self.sensitivity_function, len(q), q[:, :, None], self._errors(e, len(q)))
+        inputs = len(self.actuated_index) + wanted
+        projected = np.matmul(weights, d[:, :, inputs])
+        if self.n_h:
+            at, gct = np.swapaxes(a, 1, 2), np.swapaxes(np.matmul(weights, c), 1, 2)  # A^T, (G C)^T
+            y = np.linalg.solve(at, gct) if a.shape[1] == a.shape[2] else np.linalg.pinv(at) @ gct
+            projected -= np.einsum("nki,nkj->nij", y, b[:, :, inputs], optimize=True)
+        return projected
+
     def eij(self, q: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
         """The extended inverse Jacobian (N, 6, n_e) at configurations ``q`` (N, n_q)."""
         return self.sensitivity(q, e).eij
