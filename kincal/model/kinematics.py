@@ -377,11 +377,12 @@ class Kinematics:
     def solve_trajectory(self, poses: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
         """Inverse kinematics of an ordered trajectory: the solutions of :meth:`solve_inverse`, fewer Newton steps.
 
-        Every :data:`PATH_STRIDE`-th pose (the anchors ``a``, ``b = a + PATH_STRIDE``) is solved
-        from the home, then every pose ``i`` within :data:`PATH_REACH` (m of position, rad of
-        rotation) of the anchors about it from their configurations interpolated,
-        ``q_a + (i - a) / PATH_STRIDE · (q_b - q_a)`` (the last anchor's alone past it), the
-        others from the home again. Newton converges quadratically, so from a start that close
+        Every :data:`PATH_STRIDE`-th pose (the anchors ``a``, ``b = a + S``, ``c = a + 2 S``,
+        ``S = PATH_STRIDE``) is solved from the home, then every pose ``i`` within
+        :data:`PATH_REACH` (m of position, rad of rotation) of ``a`` and ``b`` from their
+        configurations interpolated: with ``t = (i - a) / S``, the parabola
+        ``(t-1)(t-2)/2 q_a - t(t-2) q_b + t(t-1)/2 q_c`` when ``c`` is that close too, else the
+        line ``(1-t) q_a + t q_b`` (``q_a`` alone past the last anchor); the others from the home again. Newton converges quadratically, so from a start that close
         it needs 1-2 steps instead of the 4-5 from the home, to the same 1e-14 solution on the
         same branch; a trajectory too coarse to have such neighbours is solved from the home
         only. Should either solve fail, all of it is solved again from the home, for
@@ -399,21 +400,24 @@ class Kinematics:
         index = np.arange(count)
         before = (index // PATH_STRIDE) * PATH_STRIDE
         after = np.where(before + PATH_STRIDE < count, before + PATH_STRIDE, before)
-        near = np.zeros(count, dtype=bool)
-        if count >= 2 * PATH_STRIDE:
-            near = np.ones(count, dtype=bool)
-            for anchor in (before, after):
-                moved = np.linalg.norm(poses[:, :3, 3] - poses[anchor, :3, 3], axis=1)
-                cosine = (np.einsum("nij,nij->n", poses[anchor, :3, :3], poses[:, :3, :3]) - 1.0) / 2.0  # (tr(R_a^T R) - 1) / 2
-                turned = np.arccos(np.clip(cosine, -1.0, 1.0))
-                near &= (moved <= PATH_REACH) & (turned <= PATH_REACH)
+        beyond = np.where(after + PATH_STRIDE < count, after + PATH_STRIDE, after)
+        def close(anchor: np.ndarray) -> np.ndarray:
+            moved = np.linalg.norm(poses[:, :3, 3] - poses[anchor, :3, 3], axis=1)
+            cosine = (np.einsum("nij,nij->n", poses[anchor, :3, :3], poses[:, :3, :3]) - 1.0) / 2.0  # (tr(R_a^T R) - 1) / 2
+            return (moved <= PATH_REACH) & (np.arccos(np.clip(cosine, -1.0, 1.0)) <= PATH_REACH)
+
+        near = close(before) & close(after) if count >= 2 * PATH_STRIDE else np.zeros(count, dtype=bool)
         if near.sum() < count // 2:
             return self.solve_inverse(poses, e)
         try:
             anchors = self.solve_inverse(poses[::PATH_STRIDE], e)
-            weight = ((index - before) / PATH_STRIDE)[near, None]
+            t = ((index - before) / PATH_STRIDE)[near, None]
+            quadratic = ((beyond > after) & close(beyond))[near, None]  # Lagrange through three anchors, else the line through two
+            first, second, third = (anchors[anchor[near] // PATH_STRIDE] for anchor in (before, after, beyond))
             guess = self._start(None, count)
-            guess[near] = (1.0 - weight) * anchors[before[near] // PATH_STRIDE] + weight * anchors[after[near] // PATH_STRIDE]
+            guess[near] = np.where(
+                quadratic, (t - 1.0) * (t - 2.0) / 2.0 * first - t * (t - 2.0) * second + t * (t - 1.0) / 2.0 * third, (1.0 - t) * first + t * second,
+            )
             return self.solve_inverse(poses, e, guess=guess)
         except PoseError:
             return self.solve_inverse(poses, e)
