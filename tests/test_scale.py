@@ -8,6 +8,8 @@ warm-started one. No timing is asserted (``benchmarks/bench_scale.py`` measures 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import MACHINES
@@ -19,19 +21,21 @@ from kincal.identification.experiment import load_experiment
 from kincal.identification.measurement_model import MeasurementModel
 from kincal.identification.observability import condition_number, tall_lstsq, triangle
 from kincal.identification.pipeline import build_setups
-from kincal.model.batch import CHUNK, BatchFunction, block_sizes
+from kincal.model.batch import CHUNK, COMPILED_CHUNK, BatchFunction, block_sizes
 from kincal.model.kinematics import Kinematics
+from kincal.model.spatial import rotation_error
 
 PAPER = MACHINES / "tsai_pkm" / "paper_experiment.yaml"
 
 
-@pytest.mark.parametrize("count", [0, 1, 5, CHUNK - 1, CHUNK, CHUNK + 1, 3 * CHUNK + 77])
-def test_blocks_cover_every_point_once_with_few_sizes(count):
-    blocks = block_sizes(count)
+@pytest.mark.parametrize("chunk", [CHUNK, COMPILED_CHUNK])
+@pytest.mark.parametrize("count", [0, 1, 5, CHUNK - 1, CHUNK, CHUNK + 1, 3 * CHUNK + 77, 3 * COMPILED_CHUNK + 77])
+def test_blocks_cover_every_point_once_with_few_sizes(count, chunk):
+    blocks = block_sizes(count, chunk)
     covered = [i for start, points, _ in blocks for i in range(start, start + points)]
     assert covered == list(range(count))
-    assert all(points <= size <= CHUNK and (size & (size - 1)) == 0 for _, points, size in blocks)
-    assert all(size == CHUNK for _, _, size in blocks[:-1])
+    assert all(points <= size <= chunk and (size & (size - 1)) == 0 for _, points, size in blocks)
+    assert all(size == chunk for _, _, size in blocks[:-1])
 
 
 @pytest.mark.parametrize("count", [1, 3, CHUNK, CHUNK + 1, 2 * CHUNK + 45])
@@ -60,6 +64,10 @@ def test_large_batches_are_compiled_on_the_fly_with_the_same_numbers(tsai, tmp_p
     compiled = small.tool_pose(q)
     assert [p.name.split("_")[:3] for p in tmp_path.glob("*.so")] == [["tsai", "pkm", "tool"]]
     np.testing.assert_allclose(compiled, Kinematics(machine, jit=False).tool_pose(q), rtol=0, atol=1e-15)
+    many = machine.home_configuration() + 0.01 * np.random.default_rng(1).standard_normal((2 * COMPILED_CHUNK + 77, vm.n_q))
+    batch = small._batches[small.tool_function.name()]
+    assert batch.chunk == COMPILED_CHUNK  # compiled: blocks of COMPILED_CHUNK, the remainder padded
+    np.testing.assert_allclose(small.tool_pose(many), Kinematics(machine, jit=False).tool_pose(many), rtol=0, atol=1e-15)
     monkeypatch.setenv("KINCAL_JIT", "0")
     off = tmp_path / "off"
     Kinematics(machine, cache_dir=off).tool_pose(q)
@@ -128,3 +136,98 @@ def test_warm_started_readings_and_matrix_equal_a_fresh_model(tsai):
     np.testing.assert_allclose(warm.evaluate(e, with_matrix=True, columns=kept)[1], matrix[:, kept], rtol=0, atol=0)
     instrument_only = list(range(kinematics.n_e, len(e)))
     np.testing.assert_array_equal(warm.evaluate(e, with_matrix=True, columns=instrument_only)[1], matrix[:, instrument_only])
+
+
+def _exponentials(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return x[0] * np.exp(-x[1] * t) + x[2] * np.exp(-x[3] * t)
+
+
+@pytest.mark.parametrize("start, noise", [((1.9, 0.52, 0.31, 3.1), 1e-3), ((1.0, 2.0, 2.0, 0.1), 1e-3), ((1.9, 0.52, 0.31, 3.1), 0.0)])
+def test_gauss_newton_refinement_reaches_scipys_trust_region_solution(start, noise):
+    """Two exponentials, from near the solution (Gauss-Newton alone) and far (the trust region takes over): scipy's optimum and covariance."""
+    from scipy.optimize import least_squares
+
+    from kincal.identification.least_squares import refine_nonlinear
+
+    t = np.linspace(0.0, 4.0, 400)
+    truth = np.array([2.0, 0.5, 0.3, 3.0])
+    sigma = np.full(t.size, 1e-3)
+    observed = _exponentials(truth, t) + noise * np.random.default_rng(3).standard_normal(t.size)
+
+    def jacobian(x):
+        return np.column_stack([np.exp(-x[1] * t), -x[0] * t * np.exp(-x[1] * t), np.exp(-x[3] * t), -x[2] * t * np.exp(-x[3] * t)])
+
+    evaluated = []
+
+    def residual_and_jacobian(x):
+        evaluated.append(x.copy())
+        return observed - _exponentials(x, t), jacobian(x)
+
+    estimate = refine_nonlinear(residual_and_jacobian, np.array(start), np.ones(4), sigma, 100)
+    reference = least_squares(lambda x: (_exponentials(x, t) - observed) / sigma, np.array(start), jac=lambda x: jacobian(x) / sigma[:, None],
+                              method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    np.testing.assert_allclose(estimate.values, reference.x, rtol=1e-9, atol=1e-12)
+    weighted = jacobian(reference.x) / sigma[:, None]
+    variance = float(reference.fun @ reference.fun) / (t.size - 4)
+    if noise:  # noise-free, the residual (and so the covariance) is round-off; the values are the truth
+        np.testing.assert_allclose(estimate.covariance, variance * np.linalg.inv(weighted.T @ weighted), rtol=1e-6, atol=0)
+    else:
+        np.testing.assert_allclose(estimate.values, truth, rtol=1e-12)
+    assert estimate.iterations >= 2 and np.array_equal(evaluated[-1], estimate.values)  # the estimate is the last evaluated point
+    evaluated.clear()  # a first (chord) step with a Jacobian 1 % off: the same optimum, and no Jacobian asked for at the start
+    chord = refine_nonlinear(residual_and_jacobian, np.array(start), np.ones(4), sigma, 100, approximate=1.01 * jacobian(np.array(start)),
+                             residual=lambda x: observed - _exponentials(x, t))
+    np.testing.assert_allclose(chord.values, reference.x, rtol=1e-9, atol=1e-12)
+    assert not any(np.array_equal(x, start) for x in evaluated)
+
+
+def test_trajectory_inverse_kinematics_equals_the_solve_from_home(tsai):
+    """Dense ball-bar circle (neighbours 0.3 mm apart): the anchored solve gives :meth:`solve_inverse`'s configurations with fewer steps."""
+    from kincal.model.batch import BatchFunction
+
+    _, kinematics = tsai
+    experiment = load_experiment(PAPER)
+    entry = experiment.setups[0]
+    poses = entry.instrument.poses(dataclasses.replace(entry.setup, samples=3000))
+    calls = []
+    original = BatchFunction.__call__
+
+    def counting(self, count, *inputs):
+        calls.append((self.function.name(), count))
+        return original(self, count, *inputs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(BatchFunction, "__call__", counting)
+        anchored = kinematics.solve_trajectory(poses)
+        used = sum(count for name, count in calls if name.endswith("ik_step"))
+        calls.clear()
+        home = kinematics.solve_inverse(poses)
+        plain = sum(count for name, count in calls if name.endswith("ik_step"))
+    np.testing.assert_allclose(anchored, home, rtol=0, atol=1e-12)
+    assert used < 0.75 * plain
+    coarse = poses[::60]  # 18 mm apart: from the home only, the same numbers exactly
+    np.testing.assert_array_equal(kinematics.solve_trajectory(coarse), kinematics.solve_inverse(coarse))
+
+
+@pytest.mark.parametrize("rows", [1, 3])
+def test_projected_eij_equals_the_weights_times_the_eij(tsai, rows):
+    """``G · EIJ[:, columns]`` with the weights inside the adjoint solve: the product of the full EIJ, and finite differences of the tool pose."""
+    machine, kinematics = tsai
+    rng = np.random.default_rng(rows)
+    commands = machine.home_configuration()[kinematics.actuated_index] + 0.02 * rng.standard_normal((7, len(kinematics.actuated_index)))
+    e = 1e-4 * rng.standard_normal(kinematics.n_e)
+    q = kinematics.solve_forward(commands, e)
+    weights = rng.standard_normal((7, rows, 6))
+    columns = np.array([0, 4, 9, kinematics.n_e - 1])
+    projected = kinematics.projected_eij(q, weights, e, columns)
+    np.testing.assert_allclose(projected, weights @ kinematics.eij(q, e)[:, :, columns], rtol=1e-12, atol=1e-14)
+    step = 1e-6  # central differences of the real machine's tool pose at the same commands
+    for k, column in enumerate(columns):
+        plus, minus = e.copy(), e.copy()
+        plus[column] += step
+        minus[column] -= step
+        tp = kinematics.tool_pose(kinematics.solve_forward(commands, plus, guess=q), plus)
+        tm = kinematics.tool_pose(kinematics.solve_forward(commands, minus, guess=q), minus)
+        dp = (tp[:, :3, 3] - tm[:, :3, 3]) / (2 * step)
+        dw = np.stack([rotation_error(b, a) for a, b in zip(tp[:, :3, :3], tm[:, :3, :3])]) / (2 * step)
+        np.testing.assert_allclose(projected[:, :, k], np.einsum("nrk,nk->nr", weights, np.hstack([dp, dw])), rtol=1e-6, atol=1e-8)

@@ -31,7 +31,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from kincal.errors import ConvergenceError, OutsideWorkspaceError, SingularPoseError
+from kincal.errors import ConvergenceError, OutsideWorkspaceError, PoseError, SingularPoseError
 from kincal.model.batch import JIT_POINTS, BatchFunction, dense_function
 from kincal.model.compiled import compile_function
 from kincal.model.machine import Machine
@@ -39,6 +39,10 @@ from kincal.model.mobility import check_mobility, closure_rows_function
 from kincal.model.spatial import Pose, compose, inverse, rot_axis, rot_x, rot_y, rot_z, rotation_error, vee_antisymmetric
 
 TASK_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
+PATH_STRIDE = 16
+""":meth:`Kinematics.solve_trajectory`: one pose in this many is solved from the home."""
+PATH_REACH = 5e-3
+"""... and a pose this close to it (m of position, rad of rotation) from its solution."""
 
 
 @dataclass(frozen=True)
@@ -264,6 +268,23 @@ class Kinematics:
         n_a = len(self.actuated_index)
         return Sensitivity(eij=d[:, :, n_a:], actuators=d[:, :, :n_a])
 
+    def projected_eij(self, q: np.ndarray, weights: np.ndarray, e: np.ndarray | None = None, columns: np.ndarray | None = None) -> np.ndarray:
+        """``G · EIJ[:, columns]`` (N, r, len(columns)) for weights ``G`` (N, r, 6), e.g. the readings' ``d reading / d twist``.
+
+        ``G J = G D - (A^-T C^T G^T)^T B`` (:meth:`sensitivity`'s formula with the weights brought
+        inside): ``r`` right-hand sides instead of 6, and only the wanted columns of ``B`` and ``D``.
+        """
+        q = np.atleast_2d(q)
+        wanted = np.arange(self.n_e) if columns is None else np.asarray(columns, dtype=int)
+        a, b, c, d = self._evaluate(self.sensitivity_function, len(q), q[:, :, None], self._errors(e, len(q)))
+        inputs = len(self.actuated_index) + wanted
+        projected = np.matmul(weights, d[:, :, inputs])
+        if self.n_h:
+            at, gct = np.swapaxes(a, 1, 2), np.swapaxes(np.matmul(weights, c), 1, 2)  # A^T, (G C)^T
+            y = np.linalg.solve(at, gct) if a.shape[1] == a.shape[2] else np.linalg.pinv(at) @ gct
+            projected -= np.einsum("nki,nkj->nij", y, b[:, :, inputs], optimize=True)
+        return projected
+
     def eij(self, q: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
         """The extended inverse Jacobian (N, 6, n_e) at configurations ``q`` (N, n_q)."""
         return self.sensitivity(q, e).eij
@@ -332,8 +353,8 @@ class Kinematics:
         """
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
         count = len(poses)
+        coordinates = self.task_coordinates(poses)  # for the workspace check and the messages
         if check_workspace and self.machine.workspace is not None:
-            coordinates = self.task_coordinates(poses)
             inside = self.machine.workspace.contains(coordinates)
             if not inside.all():
                 first = int(np.argmin(inside))
@@ -348,10 +369,58 @@ class Kinematics:
         jacobian = self._newton(
             q, np.arange(self.n_q),
             lambda x, rows: self._evaluate(self.inverse_step_function, len(rows), x[rows, :, None], _rows(errors, rows), rotations[rows], positions[rows]),
-            tolerance, "inverse kinematics did not converge (unreachable pose?)", self.task_coordinates(poses),
+            tolerance, "inverse kinematics did not converge (unreachable pose?)", coordinates,
         )
-        self._check_conditioning(jacobian, self.task_coordinates(poses), "inverse kinematics")
+        self._check_conditioning(jacobian, coordinates, "inverse kinematics")
         return q
+
+    def solve_trajectory(self, poses: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
+        """Inverse kinematics of an ordered trajectory: the solutions of :meth:`solve_inverse`, fewer Newton steps.
+
+        Every :data:`PATH_STRIDE`-th pose (the anchors ``a``, ``b = a + S``, ``c = a + 2 S``,
+        ``S = PATH_STRIDE``) is solved from the home, then every pose ``i`` within
+        :data:`PATH_REACH` (m of position, rad of rotation) of ``a`` and ``b`` from their
+        configurations interpolated: with ``t = (i - a) / S``, the parabola
+        ``(t-1)(t-2)/2 q_a - t(t-2) q_b + t(t-1)/2 q_c`` when ``c`` is that close too, else the
+        line ``(1-t) q_a + t q_b`` (``q_a`` alone past the last anchor); the others from the home again. Newton converges quadratically, so from a start that close
+        it needs 1-2 steps instead of the 4-5 from the home, to the same 1e-14 solution on the
+        same branch; a trajectory too coarse to have such neighbours is solved from the home
+        only. Should either solve fail, all of it is solved again from the home, for
+        :meth:`solve_inverse`'s error and message.
+
+        Args:
+            poses: (N, 4, 4) target tool poses in the base frame, in trajectory order.
+            e: error vector of the model the NC believes in (zero: nominal).
+
+        Raises:
+            OutsideWorkspaceError, ConvergenceError, SingularPoseError: as :meth:`solve_inverse`.
+        """
+        poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
+        count = len(poses)
+        index = np.arange(count)
+        before = (index // PATH_STRIDE) * PATH_STRIDE
+        after = np.where(before + PATH_STRIDE < count, before + PATH_STRIDE, before)
+        beyond = np.where(after + PATH_STRIDE < count, after + PATH_STRIDE, after)
+        def close(anchor: np.ndarray) -> np.ndarray:
+            moved = np.linalg.norm(poses[:, :3, 3] - poses[anchor, :3, 3], axis=1)
+            cosine = (np.einsum("nij,nij->n", poses[anchor, :3, :3], poses[:, :3, :3]) - 1.0) / 2.0  # (tr(R_a^T R) - 1) / 2
+            return (moved <= PATH_REACH) & (np.arccos(np.clip(cosine, -1.0, 1.0)) <= PATH_REACH)
+
+        near = close(before) & close(after) if count >= 2 * PATH_STRIDE else np.zeros(count, dtype=bool)
+        if near.sum() < count // 2:
+            return self.solve_inverse(poses, e)
+        try:
+            anchors = self.solve_inverse(poses[::PATH_STRIDE], e)
+            t = ((index - before) / PATH_STRIDE)[near, None]
+            quadratic = ((beyond > after) & close(beyond))[near, None]  # Lagrange through three anchors, else the line through two
+            first, second, third = (anchors[anchor[near] // PATH_STRIDE] for anchor in (before, after, beyond))
+            guess = self._start(None, count)
+            guess[near] = np.where(
+                quadratic, (t - 1.0) * (t - 2.0) / 2.0 * first - t * (t - 2.0) * second + t * (t - 1.0) / 2.0 * third, (1.0 - t) * first + t * second,
+            )
+            return self.solve_inverse(poses, e, guess=guess)
+        except PoseError:
+            return self.solve_inverse(poses, e)
 
     def solve_inverse_serial(self, poses: np.ndarray, e: np.ndarray | None = None, starts: int = 32, steps: int = 8, seed: int = 0) -> np.ndarray:
         """Inverse kinematics of a serial arm that does not depend on a good home, pose by pose.
@@ -459,17 +528,18 @@ class Kinematics:
         last_step = np.full(count, np.inf)
         for _ in range(max_iterations + 1):
             residual, derivative = step(q, active)
-            if keep_jacobian:
-                if jacobian is None:
-                    jacobian = np.zeros((count, *derivative.shape[1:]))
-                jacobian[active] = derivative
             size = np.max(np.abs(residual[:, :, 0]), axis=1) if residual.shape[1] else np.zeros(len(active))
             scale = 1.0 + np.max(np.abs(q[active]), axis=1)
             at_round_off = (last_step[active] <= 1e-14 * scale) & (size <= 1e-9 * scale)
             done = (size <= tolerance) | at_round_off
-            active, residual, derivative = active[~done], residual[~done], derivative[~done]
-            if not len(active):
+            if keep_jacobian:  # each pose's Jacobian at its solution, stored once
+                if jacobian is None:
+                    jacobian = np.zeros((count, *derivative.shape[1:]))
+                jacobian[active[done]] = derivative[done]
+            if done.all():
                 return jacobian
+            if done.any():  # else no copies
+                active, residual, derivative = active[~done], residual[~done], derivative[~done]
             if derivative.shape[1] == derivative.shape[2]:
                 try:
                     delta = np.linalg.solve(derivative, -residual)[:, :, 0]
@@ -479,7 +549,10 @@ class Kinematics:
                 delta = (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
             largest = np.max(np.abs(delta), axis=1, keepdims=True)
             delta *= np.minimum(1.0, 0.5 / np.maximum(largest, 1e-300))  # at most 0.5 (m or rad) per step
-            q[np.ix_(active, unknowns)] += delta
+            if len(active) == count and len(unknowns) == q.shape[1]:
+                q += delta
+            else:
+                q[np.ix_(active, unknowns)] += delta
             last_step[active] = np.max(np.abs(delta), axis=1)
             if not np.all(np.isfinite(q[active])):
                 break
@@ -503,7 +576,7 @@ class Kinematics:
             except np.linalg.LinAlgError:
                 inverse = None
             if inverse is not None:
-                bound = np.linalg.norm(jacobian, axis=(1, 2)) * np.linalg.norm(inverse, axis=(1, 2))
+                bound = np.sqrt(np.einsum("nij,nij->n", jacobian, jacobian) * np.einsum("nij,nij->n", inverse, inverse))  # |J|_F |J^-1|_F
                 suspects = np.flatnonzero(~(bound <= threshold))  # NaN is a suspect
         if not suspects.size:
             return
