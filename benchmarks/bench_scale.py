@@ -17,9 +17,9 @@ b. ``calibrate``: ``kincal calibrate machines/arm6r/arm6r.urdf CSV --tip tool0 -
    N simulated postures (``tests/test_serial_calibration.py``'s simulation: random postures within
    the joint limits, 0.1-1 mm / 0.1-1 mrad on every joint origin component and offset, a tracker
    2.7 m away turned by 2 rad, a target 0.13 m off the flange, 15 µm noise per coordinate).
-   N postures are 3 N readings, past the default ceiling of 100,000 readings from 10^5 postures
-   on: the child lifts the ceiling (``--max-readings``, or the default of
-   :class:`~kincal.identification.limits.Limits` where the command line has no such flag).
+   N postures are 3 N readings: within today's ceiling of 500,000 readings, past the 100,000 of
+   a baseline tree from 62e5b37, so the child lifts the default of
+   :class:`~kincal.identification.limits.Limits` (that tree's calibrate has no ``--max-readings``).
 
 ``--baseline DIR`` measures a second code tree (e.g. ``git worktree add /tmp/scale-base 62e5b37``)
 on the same data, in a column beside. The CSVs are kept in ``--data`` (default a folder in the
@@ -64,7 +64,7 @@ CALIBRATE_CHILD = """
 import sys
 import kincal.identification.limits as limits
 defaults = list(limits.Limits.__init__.__defaults__)
-defaults[0] = 10 ** 7  # the readings ceiling: calibrate has no --max-readings
+defaults[0] = 10 ** 7  # the readings ceiling: a baseline tree's calibrate had neither --max-readings nor room for 3 x 10^5
 limits.Limits.__init__.__defaults__ = tuple(defaults)
 from kincal.commands.cli import main
 sys.exit(main(sys.argv[1:]))
