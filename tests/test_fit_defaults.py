@@ -80,7 +80,7 @@ def test_the_default_predicts_left_out_postures_no_worse_than_the_best_of_three(
     assert rms["default"] <= min(rms["none"], rms["offsets"], rms["full"])
     assert rms["default"] == pytest.approx(3.392e-3, rel=5e-3) and rms["full"] == pytest.approx(4.270e-3, rel=5e-3)
     # what the default calibrated is a compromise: it fits the training postures worse than the full geometry, and predicts far better
-    assert 1.591e-3 < result.training.after["rms"] < 3.368e-3
+    assert result.training.after["rms"] == pytest.approx(2.375e-3, rel=5e-3)  # full geometry 1.591 mm, registration only 3.368 mm
 
 
 @needs_tiago
