@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import MACHINES
+from test_serial_calibration import realistic_errors
 
 import kincal
 import kincal.commands.cli as cli
@@ -41,11 +42,8 @@ def data():
     """40 + 20 postures of the 6R arm with errors, read by a far tracker with 15 µm noise: (machine, q, xyz, q_held, xyz_held)."""
     machine = load_serial(ARM, "tool0")
     kinematics = Kinematics(machine)
-    rng = np.random.default_rng(3)
-    errors = np.zeros(len(machine.parameters))
-    for term in machine.error_terms:
-        if machine.joint(term.joint).type != "fixed":
-            errors[term.parameter] = rng.uniform(0.1, 1.0) * rng.choice([-1.0, 1.0]) * 1e-3
+    errors = realistic_errors(machine, seed=3)
+    rng = np.random.default_rng(4)
     limits = np.array([machine.joint(n).limits for n in machine.actuated])
     q = limits[:, 0] + (limits[:, 1] - limits[:, 0]) * rng.random((60, 6))
     xyz = (FAR_INSTRUMENT @ kinematics.tool_pose(q, errors) @ TARGET)[:, :3] + 15e-6 * rng.standard_normal((60, 3))
