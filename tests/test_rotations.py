@@ -14,7 +14,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from kincal.files.joint_csv import matrix_quaternion, quaternion_matrix
-from kincal.model.spatial import rot_axis, rot_x, rot_y, rot_z, rotation_error, rpy_matrix
+from kincal.model.spatial import axis_angle_matrix, rot_axis, rot_x, rot_y, rot_z, rotation_error, rpy_matrix
 from kincal.plugin.registration import kabsch, mean_rotation, register_target
 
 RNG_SEED = 7
@@ -39,6 +39,7 @@ def test_rpy_matrix_is_the_urdf_convention(angles):
     expected = elementary(2, yaw) @ elementary(1, pitch) @ elementary(0, roll)
     np.testing.assert_allclose(rpy_matrix(*angles), expected, atol=1e-15)
     np.testing.assert_allclose(rpy_matrix(*angles), pin.rpy.rpyToMatrix(*angles), atol=1e-15)
+    np.testing.assert_allclose(rpy_matrix(*angles), Rotation.from_euler("xyz", angles).as_matrix(), atol=1e-15)
     symbolic = np.array(ca.DM(rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)))
     np.testing.assert_allclose(rpy_matrix(*angles), symbolic, atol=1e-15)
 
@@ -51,6 +52,17 @@ def test_casadi_rodrigues_matches_scipy_rotvec():
         axis /= np.linalg.norm(axis)
         angle = rng.uniform(-np.pi, np.pi)
         np.testing.assert_allclose(np.array(ca.DM(rot_axis(axis, angle))), Rotation.from_rotvec(axis * angle).as_matrix(), atol=1e-14)
+
+
+def test_axis_angle_matrix_is_scipys_rotvec_and_pinocchios_exp3():
+    """The numbers of a joint's axis-angle rotation (a URDF's calibrated origin) against two libraries."""
+    rng = np.random.default_rng(RNG_SEED + 1)
+    for _ in range(20):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = rng.uniform(-np.pi, np.pi)
+        np.testing.assert_allclose(axis_angle_matrix(axis, angle), Rotation.from_rotvec(axis * angle).as_matrix(), atol=1e-14)
+        np.testing.assert_allclose(axis_angle_matrix(axis, angle), pin.exp3(axis * angle), atol=1e-14)
 
 
 def test_rotation_error_is_pinocchios_log3():

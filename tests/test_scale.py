@@ -181,6 +181,39 @@ def test_gauss_newton_refinement_reaches_scipys_trust_region_solution(start, noi
     assert not any(np.array_equal(x, start) for x in evaluated)
 
 
+def test_a_failed_chord_step_goes_on_with_gauss_newton_not_the_trust_region(monkeypatch):
+    """A chord step with a wrong Jacobian that raises the cost is retried with the exact one; near the optimum, a step
+    the linearisation promised nothing for is rounding: neither hands over to scipy (which would be imported and called)."""
+    import scipy.optimize
+
+    from kincal.identification import least_squares as module
+    from kincal.identification.least_squares import refine_nonlinear
+
+    def refused(*args, **kwargs):
+        raise AssertionError("the trust region was called")
+
+    monkeypatch.setattr(scipy.optimize, "least_squares", refused)
+    monkeypatch.setattr(module, "least_squares", refused, raising=False)  # should the module ever bind it at import
+    t = np.linspace(0.0, 4.0, 400)
+    truth = np.array([2.0, 0.5, 0.3, 3.0])
+    sigma = np.full(t.size, 1e-3)
+    observed = _exponentials(truth, t) + 1e-3 * np.random.default_rng(3).standard_normal(t.size)
+
+    def jacobian(x):
+        return np.column_stack([np.exp(-x[1] * t), -x[0] * t * np.exp(-x[1] * t), np.exp(-x[3] * t), -x[2] * t * np.exp(-x[3] * t)])
+
+    def residual_and_jacobian(x):
+        return observed - _exponentials(x, t), jacobian(x)
+
+    start = np.array([1.9, 0.52, 0.31, 3.1])
+    exact = refine_nonlinear(residual_and_jacobian, start, np.ones(4), sigma, 100)
+    wrong = jacobian(start) * np.array([1.0, -1.0, 1.0, -1.0])  # the decays' columns with the wrong sign: the chord step climbs
+    chord = refine_nonlinear(residual_and_jacobian, start, np.ones(4), sigma, 100, approximate=wrong)
+    np.testing.assert_allclose(chord.values, exact.values, rtol=1e-9)
+    again = refine_nonlinear(residual_and_jacobian, exact.values + 1e-13 * np.abs(exact.values), np.ones(4), sigma, 100)
+    np.testing.assert_allclose(again.values, exact.values, rtol=1e-9)
+
+
 def test_trajectory_inverse_kinematics_equals_the_solve_from_home(tsai):
     """Dense ball-bar circle (neighbours 0.3 mm apart): the anchored solve gives :meth:`solve_inverse`'s configurations with fewer steps."""
     from kincal.model.batch import BatchFunction

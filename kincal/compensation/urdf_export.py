@@ -17,10 +17,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from kincal.model.machine import Machine
-from kincal.model.spatial import rpy_matrix
+from kincal.model.spatial import axis_angle_matrix, rpy_matrix
 
 
 @dataclass(frozen=True)
@@ -46,18 +45,14 @@ def _homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
     return matrix
 
 
-def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    return Rotation.from_rotvec(np.asarray(axis) * angle).as_matrix()
-
-
 def error_transform(deviation: dict[str, float], joint_type: str, axis: np.ndarray) -> np.ndarray:
     """``Trans(t) · Rx Ry Rz · Motion(axis, offset)`` for one joint's summed deviations."""
     rx, ry, rz = (deviation.get(c, 0.0) for c in ("rx", "ry", "rz"))
-    rotation = _axis_rotation([1, 0, 0], rx) @ _axis_rotation([0, 1, 0], ry) @ _axis_rotation([0, 0, 1], rz)
+    rotation = axis_angle_matrix([1, 0, 0], rx) @ axis_angle_matrix([0, 1, 0], ry) @ axis_angle_matrix([0, 0, 1], rz)
     transform = _homogeneous(rotation, np.array([deviation.get(c, 0.0) for c in ("tx", "ty", "tz")]))
     offset = deviation.get("offset", 0.0)
     if joint_type == "revolute":
-        transform = transform @ _homogeneous(_axis_rotation(axis, offset), np.zeros(3))
+        transform = transform @ _homogeneous(axis_angle_matrix(axis, offset), np.zeros(3))
     elif joint_type == "prismatic":
         transform = transform @ _homogeneous(np.eye(3), np.asarray(axis) * offset)
     return transform
@@ -82,6 +77,8 @@ def _set_origin(element: ET.Element, matrix: np.ndarray) -> None:
     origin = element.find("origin")
     if origin is None:
         origin = ET.SubElement(element, "origin")
+    from scipy.spatial.transform import Rotation
+
     rpy = Rotation.from_matrix(matrix[:3, :3]).as_euler("xyz")
     origin.set("xyz", " ".join(repr(float(v)) for v in matrix[:3, 3]))
     origin.set("rpy", " ".join(repr(float(v)) for v in rpy))

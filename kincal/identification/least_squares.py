@@ -25,7 +25,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from kincal.errors import IdentifiabilityError, SolverError
 from kincal.identification.observability import tall_lstsq, triangle
@@ -154,8 +153,11 @@ def refine_nonlinear(
 
     It stops when a step would change the parameters by less than ``XTOL`` of their norm,
     ``|δ| < XTOL (XTOL + |x|)`` (then the step is not taken: the point where readings and ``M``
-    were last evaluated is the estimate), or a step lowered the cost by less than ``FTOL`` of it;
-    the trust region, if it takes over, stops on the same tests (scipy's ``xtol``, ``ftol``).
+    were last evaluated is the estimate), or a step lowered the cost by less than ``FTOL`` of it,
+    or a step failed to lower the cost when the linearisation promised less than ``FTOL`` of it
+    (``|f|² - |f + J δ|² <= FTOL |f|²``: rounding, x is the estimate). A failed chord step is
+    retried with the exact ``M``; any other failed step hands over to the trust region, which
+    stops on the same tests (scipy's ``xtol``, ``ftol``).
 
     Raises:
         SolverError: the solver did not converge.
@@ -201,8 +203,14 @@ def refine_nonlinear(
         f_trial = weighted_residual(trial)
         evaluations += 1
         cost_trial = float(f_trial @ f_trial)
-        if not cost_trial <= cost:  # NaN too: the trust region takes over from x
-            break
+        if not cost_trial <= cost:  # NaN too
+            if not exact:  # the chord step failed: Gauss-Newton goes on from x with the exact M
+                jacobian, exact = weighted_jacobian(x), True
+                continue
+            if cost - float(np.sum((f + jacobian @ step) ** 2)) <= FTOL * cost:  # the model promised no decrease: rounding
+                converged = True
+                break
+            break  # the trust region takes over from x
         x, f, decrease, cost = trial, f_trial, cost - cost_trial, cost_trial
         jacobian = weighted_jacobian(x)
         if exact and decrease <= FTOL * (cost + decrease):
@@ -213,6 +221,8 @@ def refine_nonlinear(
     if not converged:
         if evaluations >= max_iterations:
             raise SolverError(f"nonlinear least squares did not converge: {max_iterations} evaluations of the model reached")
+        from scipy.optimize import least_squares  # about 0.1 s of start-up: only a failed Gauss-Newton step needs it
+
         result = least_squares(
             weighted_residual, x, jac=weighted_jacobian, method="trf", x_scale=scale, xtol=XTOL, ftol=FTOL, gtol=1e-14,
             max_nfev=max_iterations - evaluations,

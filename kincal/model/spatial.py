@@ -1,7 +1,9 @@
 """Rigid transforms for CasADi graphs and for numpy, in one place.
 
-The CasADi side is written out (its entries are symbols); the numpy side is scipy's
-``scipy.spatial.transform.Rotation``, imported where used.
+The CasADi side is written out (its entries are symbols) and also gives the numbers of a URDF's
+``rpy`` and of an axis-angle rotation (:func:`rpy_matrix`, :func:`axis_angle_matrix`: the same
+formula as the graph, and no scipy import on the way of every command); the other numpy
+conversions are scipy's ``scipy.spatial.transform.Rotation``, imported where used.
 
 A pose is kept as a pair ``(R, p)``: the rotation matrix and the origin, both in the parent
 frame. ``compose((R1, p1), (R2, p2)) = (R1 R2, p1 + R1 p2)``.
@@ -65,10 +67,17 @@ def skew_numpy(w: np.ndarray) -> np.ndarray:
 
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """URDF's ``rpy``: ``R = Rz(yaw) Ry(pitch) Rx(roll)``, fixed axes x, y, z: scipy's extrinsic ``xyz`` Euler angles."""
-    from scipy.spatial.transform import Rotation
+    """URDF's ``rpy``: ``R = Rz(yaw) Ry(pitch) Rx(roll)``, fixed axes x, y, z (scipy's extrinsic ``xyz`` Euler angles).
 
-    return Rotation.from_euler("xyz", [roll, pitch, yaw]).as_matrix()
+    Evaluated from the graph's own :func:`rot_x`, :func:`rot_y`, :func:`rot_z` on numbers: the
+    URDF is read with the formula the kinematics uses, and without scipy's 0.3 s import.
+    """
+    return np.array(rot_z(float(yaw)) @ rot_y(float(pitch)) @ rot_x(float(roll)), dtype=float)
+
+
+def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` about the unit ``axis``, :func:`rot_axis` (Rodrigues) on numbers."""
+    return np.array(rot_axis(np.asarray(axis, dtype=float), float(angle)), dtype=float)
 
 
 def rotation_error(r_a: np.ndarray, r_b: np.ndarray) -> np.ndarray:
