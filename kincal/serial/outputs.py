@@ -8,6 +8,8 @@
   frame (in the tip) (:mod:`kincal.serial.frames`, schema there);
 - ``ROBOT_with_frames.urdf``: the calibrated robot with the two frames as fixed leaf links, so
   that any URDF library's transform ``instrument -> target`` is the calibrated model's reading;
+- ``calibration_offsets.yaml``: the identified errors as ROS robot_calibration's offsets to the
+  input URDF (:mod:`kincal.serial.offsets`);
 - ``experiment.yaml``: the experiment the calibration ran (absolute paths to the URDF and the
   CSV), for ``kincal run``/``identify``/``compensate``; when the robot or the postures were not
   a file of the user's (URDF text, a URDF with kincal's frames, arrays), the files the
@@ -39,6 +41,7 @@ from kincal.report.results import RESULTS_MARKER, SCHEMA, results_document, resu
 from kincal.serial.calibration import SerialCalibration
 from kincal.serial.frames import FRAME_JOINTS, FRAMES_MARKER, INSTRUMENT_LINK, TARGET_LINK, frames_text, output_names
 from kincal.serial.inputs import POSTURES_MARKER, is_temporary
+from kincal.serial.offsets import OFFSETS_FILE, OFFSETS_MARKER, offsets_text
 
 
 EXPERIMENT_MARKER = "# written by kincal calibrate: the experiment it ran (SI units; paths absolute)"
@@ -160,6 +163,7 @@ def write_outputs(calibration: SerialCalibration, out: str | Path) -> list[Path]
         (out / name, urdf_text, URDF_MARKER),
         (out / frames_name, with_frames, URDF_MARKER),
         (out / "frames.yaml", frames_text(calibration.frames_document()), FRAMES_MARKER),
+        (out / OFFSETS_FILE, offsets_text(calibration), OFFSETS_MARKER),
         (out / "experiment.yaml", f"{EXPERIMENT_MARKER}\n" + yaml.safe_dump(experiment, sort_keys=False), EXPERIMENT_MARKER),
         (out / "results.json", results_text(document), RESULTS_MARKER),
         (out / "report.html", report_html(document), REPORT_MARKER),
