@@ -175,6 +175,20 @@ class SerialCalibration:
 
         return write_urdf(self, path, frames)
 
+    def to_offsets(self, path: str | Path | None = None) -> str:
+        """The identified errors as ROS robot_calibration's offsets to the input URDF (``calibration_offsets.yaml``); written to ``path`` too if given.
+
+        ``name: value`` lines (:mod:`kincal.serial.offsets`): ``<joint>`` the joint offset,
+        ``<joint>_x, _y, _z, _a, _b, _c`` the origin's frame offset ``C`` (axis-angle), so that
+        ``origin' = origin · C`` and the joint moves by ``q + offset``.
+
+        Raises:
+            ConfigError: ``path`` is a file kincal did not write.
+        """
+        from kincal.serial.offsets import write_offsets
+
+        return write_offsets(self, path)
+
     def write(self, out: str | Path) -> list[Path]:
         """Write every output of ``kincal calibrate --out`` into ``out`` (:func:`kincal.serial.outputs.write_outputs`)."""
         from kincal.serial.outputs import write_outputs

@@ -42,7 +42,7 @@ from kincal.compensation.urdf_export import constant_deviations, error_transform
 from kincal.errors import ConfigError
 from kincal.files.output_files import write_output
 from kincal.serial.calibration import SerialCalibration
-from kincal.serial.frames import FRAME_JOINTS, INSTRUMENT_LINK, TARGET_LINK
+from kincal.serial.frames import FRAME_JOINTS, INSTRUMENT_LINK, TARGET_LINK, output_names
 
 OFFSETS_FILE = "calibration_offsets.yaml"
 """The file name in ``--out``."""
@@ -93,12 +93,13 @@ def offsets_text(calibration: SerialCalibration) -> str:
     """
     machine = calibration.machine
     robot = Path(calibration.urdf_path).name
+    calibrated = output_names(robot)[0]
     instrument, target = FRAME_JOINTS[INSTRUMENT_LINK], FRAME_JOINTS[TARGET_LINK]
     header = [
         OFFSETS_MARKER,
         "# The format of ROS robot_calibration's calibration_<date>.yaml (mikeferguson/robot_calibration,",
         "# OptimizationOffsets::getOffsetYAML): one 'name: value' a line, units m and rad, offsets to",
-        f"# the input URDF {robot} as given (without kincal's frames), NOT to the {robot} beside this",
+        f"# the input URDF {robot} as given (without kincal's frames), NOT to the {calibrated} beside this",
         f"# file, which has them folded in already. For each joint of the chain {machine.root} -> {machine.tool}:",
         "#   <joint>            joint offset, rad (m if prismatic): the model's position is q_read + offset",
         "#   <joint>_x, _y, _z  translation of the origin's frame offset C, m",
