@@ -73,4 +73,4 @@ def test_the_serial_python_example_runs(monkeypatch, tmp_path):
     calibration = namespace["calibration"]
     assert calibration.identifiable["kept"] == 14  # registration (9) and the five joint offsets the positions see
     assert round(calibration.identification.training.after["rms"] * 1e3, 3) == 2.876
-    assert {path.name for path in namespace["written"]} == {"tiago.urdf", "tiago_with_frames.urdf", "frames.yaml", "experiment.yaml", "results.json", "report.html"}
+    assert {path.name for path in namespace["written"]} == {"tiago.urdf", "tiago_with_frames.urdf", "frames.yaml", "calibration_offsets.yaml", "experiment.yaml", "results.json", "report.html"}

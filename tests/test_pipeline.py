@@ -145,7 +145,7 @@ def test_calibrate_then_compensate_a_serial_robot_on_joint_targets(arm6r, tmp_pa
     out = tmp_path / "calibrated"
     status, stdout, _ = kincal(capsys, "calibrate", ARM, csv_file, "--tip", "tool0", "--noise", "15 um", "--out", out)
     assert status == 0 and "27 parameters identified" in stdout
-    assert sorted(p.name for p in out.iterdir()) == ["arm6r.urdf", "arm6r_with_frames.urdf", "experiment.yaml", "frames.yaml", "report.html", "results.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["arm6r.urdf", "arm6r_with_frames.urdf", "calibration_offsets.yaml", "experiment.yaml", "frames.yaml", "report.html", "results.json"]
     # the same experiment through kincal run: the same identification
     status, stdout, _ = kincal(capsys, "run", out / "experiment.yaml", "--out", tmp_path / "again")
     assert status == 0

@@ -428,7 +428,7 @@ def arm_csv(tmp_path_factory) -> Path:
     return path
 
 
-CALIBRATED = ["arm6r.urdf", "arm6r_with_frames.urdf", "experiment.yaml", "frames.yaml", "report.html", "results.json"]
+CALIBRATED = ["arm6r.urdf", "arm6r_with_frames.urdf", "calibration_offsets.yaml", "experiment.yaml", "frames.yaml", "report.html", "results.json"]
 
 
 def calibrate_into(capsys, csv: Path, out: Path, *extra: str) -> tuple[int, str, str]:

@@ -532,7 +532,7 @@ def test_cli_writes_urdf_results_and_report(capsys, tmp_path, arm):
     status, stdout, err = run_cli(capsys, *argv)
     assert status == 0, err
     assert "27 parameters identified" in stdout and "cross-validation (4-fold" in stdout
-    assert sorted(p.name for p in out.iterdir()) == ["arm6r.urdf", "arm6r_with_frames.urdf", "experiment.yaml", "frames.yaml", "report.html", "results.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["arm6r.urdf", "arm6r_with_frames.urdf", "calibration_offsets.yaml", "experiment.yaml", "frames.yaml", "report.html", "results.json"]
     document = json.loads((out / "results.json").read_text())
     assert (document["schema"], document["schema_version"], document["command"]) == ("kincal-results", 2, "calibrate")
     assert document["serial"]["identifiable"]["kept"] == 27

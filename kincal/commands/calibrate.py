@@ -4,7 +4,7 @@ Reads the URDF (only the chain root -> tip) and a joint + measurement CSV
 (:mod:`kincal.files.joint_csv`), runs the experiment they make (:mod:`kincal.serial.calibration`:
 the same identification as ``kincal run``), prints a summary and, with ``--out``, writes the
 calibrated URDF (same file name, root and links), ``frames.yaml``, ``ROBOT_with_frames.urdf``,
-``experiment.yaml``, ``results.json`` and ``report.html`` there — only when everything succeeded (:mod:`kincal.serial.outputs`).
+``calibration_offsets.yaml`` (ROS robot_calibration's offsets), ``experiment.yaml``, ``results.json`` and ``report.html`` there — only when everything succeeded (:mod:`kincal.serial.outputs`).
 """
 
 from __future__ import annotations
@@ -41,8 +41,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("measurements", type=Path, help="CSV: one column per joint (URDF names), then x,y,z[,qx,qy,qz,qw]")
     parser.add_argument("--tip", help="the link carrying the target (default: the end of the URDF's longest chain)")
     parser.add_argument("--out", type=Path,
-                        help="folder for the calibrated URDF (same root and links), frames.yaml, ROBOT_with_frames.urdf, experiment.yaml, "
-                             "results.json and report.html (written only on success)")
+                        help="folder for the calibrated URDF (same root and links), frames.yaml, ROBOT_with_frames.urdf, "
+                             "calibration_offsets.yaml (ROS robot_calibration), experiment.yaml, results.json and report.html (written only on success)")
     parser.add_argument("--length-unit", default="m", metavar="UNIT",
                         help=f"unit of x,y,z and prismatic joints in the CSV (default m; {', '.join(LENGTH_UNITS)})")
     parser.add_argument("--angle-unit", default="rad", metavar="UNIT",

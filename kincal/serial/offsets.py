@@ -93,7 +93,7 @@ def offsets_text(calibration: SerialCalibration) -> str:
     """
     machine = calibration.machine
     robot = Path(calibration.urdf_path).name
-    calibrated = output_names(robot)[0]
+    calibrated, with_frames = output_names(robot)
     instrument, target = FRAME_JOINTS[INSTRUMENT_LINK], FRAME_JOINTS[TARGET_LINK]
     header = [
         OFFSETS_MARKER,
@@ -107,9 +107,11 @@ def offsets_text(calibration: SerialCalibration) -> str:
         "# applied as robot_calibration does: origin' = origin * C, then the joint moves by q_read + offset.",
         "# robot_calibration puts joint offsets into <calibration rising=...> tags, which the robot's driver",
         "# must apply; kincal's exact map: x y z = tx ty tz, (a, b, c) = rotvec(Rx(rx) Ry(ry) Rz(rz)).",
+        "# A joint offset that kincal's pruning merged into the origin's rotation about the joint's axis",
+        "# (the same motion) is in that joint's _a, _b, _c, and its <joint> is 0.",
         f"# {instrument}_*, {target}_*: the measurement frames (frames.yaml) as free frames, absolute",
-        f"# (from the identity): root -> instrument (the tracker) and tip -> target, the origins of the",
-        "# fixed joints of ROBOT_with_frames.urdf.",
+        "# (from the identity): root -> instrument (the tracker) and tip -> target, the origins of the",
+        f"# fixed joints of {with_frames}.",
     ]
     body = yaml.safe_dump(offsets_document(calibration), sort_keys=False, default_flow_style=False, width=10_000)
     return "\n".join(header) + "\n" + body
