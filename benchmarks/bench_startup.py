@@ -11,7 +11,11 @@ wall time on a shared machine), and each one's difference to the bare interprete
 - ``kincal calibrate`` of the bundled arm6r (UR5 geometry) from 60 simulated laser-tracker
   postures (0.1-1 mm / mrad of error on every joint origin, 15 µm noise), report included
   (``--out``: calibrated URDF, experiment.yaml, results.json, report.html with its figures);
-- ``kincal run`` of the paper's experiment (``machines/tsai_pkm/paper_experiment.yaml``).
+- ``kincal run`` of the paper's experiment (``machines/tsai_pkm/paper_experiment.yaml``);
+- what the calibrate case is made of: the same command without ``--out`` (the fit, no report),
+  a process that only imports matplotlib (``Figure`` and the Agg canvas, no pyplot), and one
+  that imports it and draws the report's five figures from the calibrate case's results.json:
+  the report's floor on this machine, whatever kincal does around it.
 
 Targets (issue 15): --help and machines within 0.3 s of the bare interpreter, calibrate and run
 within 1.0 s. The results are in benchmarks/README.md ("Start-up").
@@ -45,6 +49,17 @@ INSTRUMENT = np.eye(4)  # 2.7 m away, turned by 2 rad, as in bench_serial.py
 INSTRUMENT[:3, :3] = __import__("scipy.spatial.transform", fromlist=["Rotation"]).Rotation.from_euler("XYZ", [0.3, -0.2, 2.0]).as_matrix()
 INSTRUMENT[:3, 3] = [2.5, -1.0, 0.4]
 TARGET = np.array([0.02, -0.03, 0.12, 1.0])
+
+
+FIGURES = """
+import json
+from kincal.report import figures
+document = json.load(open({results!r}))
+for draw in (figures.residual_figure_png, figures.residual_histogram_png, figures.component_figure_png, figures.identified_png,
+             figures.singular_values_png):
+    assert draw(document)
+"""
+"""The floor of the report: matplotlib's import and the calibrate report's five figures of the calibrate case's results.json."""
 
 
 def postures_csv(path: Path) -> Path:
@@ -95,12 +110,15 @@ def main() -> None:
             f"kincal calibrate arm6r ({POSTURES} postures, --out)": [*kincal, "calibrate", str(ARM), str(csv), "--tip", "tool0",
                                                                    "--noise", f"{NOISE}m", "--out", str(folder / "calibrated")],
             "kincal run paper_experiment.yaml": [*kincal, "run", str(PAPER)],
+            f"  calibrate without --out (no report)": [*kincal, "calibrate", str(ARM), str(csv), "--tip", "tool0", "--noise", f"{NOISE}m"],
+            "  floor: import matplotlib (Figure, Agg)": [sys.executable, "-c", "import matplotlib.figure, matplotlib.backends.backend_agg"],
+            "  floor: that + the report's five figures": [sys.executable, "-c", FIGURES.format(results=str(folder / "calibrated" / "results.json"))],
         }
         bare = [sys.executable, "-c", "pass"]
         rows = []
         for label, command in cases.items():
             timed(command)  # warm-up: the file cache, CasADi's and the kernel's
-            if "calibrate" in label:
+            if "--out" in label:
                 timed(command)  # the second run overwrites its own outputs, as every counted run does
             pairs = [(timed(bare), timed(command)) for _ in range(runs)]  # interleaved: bare, command, bare, ...
             walls, cpus = [p[1][0] for p in pairs], [p[1][1] for p in pairs]
