@@ -45,13 +45,10 @@ from kincal.identification.validation import fold_indices  # noqa: E402
 from kincal.model.kinematics import Kinematics  # noqa: E402
 from kincal.serial.calibration import SerialOptions, calibrate, load_serial  # noqa: E402
 
-ARM = REPO / "machines" / "arm6r" / "arm6r.urdf"
+sys.path.insert(0, str(REPO / "benchmarks"))
+from simulated_arm import ARM, NOISE, random_configurations, realistic_errors, tracker_positions, write_postures  # noqa: E402
+
 TIAGO = REPO.parent / "shared" / "datasets" / "tiago-mocap"
-NOISE = 15e-6
-INSTRUMENT = np.eye(4)  # 2.7 m away, turned by 2 rad: Trans(2.5, -1.0, 0.4) · Rx(0.3) Ry(-0.2) Rz(2.0)
-INSTRUMENT[:3, :3] = __import__("scipy.spatial.transform", fromlist=["Rotation"]).Rotation.from_euler("XYZ", [0.3, -0.2, 2.0]).as_matrix()
-INSTRUMENT[:3, 3] = [2.5, -1.0, 0.4]
-TARGET = np.array([0.02, -0.03, 0.12])
 UR5_MDH = [  # pybotics rows (alpha, a, theta, d): the arm6r URDF written as modified DH
     [0.0, 0.0, np.pi, 0.089159],
     [np.pi / 2, 0.0, 0.0, 0.0],
@@ -205,36 +202,14 @@ def write_figaroh_csv(path: Path, names, q: np.ndarray, positions: np.ndarray) -
     path.write_text("\n".join(lines) + "\n")
 
 
-def random_configurations(machine, count: int, seed: int) -> np.ndarray:
-    """Joint values uniform within the URDF limits (±π when unlimited)."""
-    limits = np.array([machine.joint(n).limits or (-np.pi, np.pi) for n in machine.actuated])
-    return limits[:, 0] + (limits[:, 1] - limits[:, 0]) * np.random.default_rng(seed).random((count, len(limits)))
-
-
-def write_postures(path: Path, names, q: np.ndarray, positions: np.ndarray) -> Path:
-    """A joint + measurement CSV (kincal's format)."""
-    rows = [",".join([*names, "x", "y", "z"])] + [",".join(repr(float(v)) for v in (*a, *b)) for a, b in zip(q, positions)]
-    path.write_text("# simulated: m, rad\n" + "\n".join(rows) + "\n")
-    return path
-
-
 def simulated_case(args: argparse.Namespace, folder: Path) -> list[list[str]]:
     machine = load_serial(ARM, "tool0")
     kinematics = Kinematics(machine)
-    rng = np.random.default_rng(1)
-    errors = np.zeros(len(machine.parameters))
-    for term in machine.error_terms:
-        if machine.joint(term.joint).type != "fixed":
-            errors[term.parameter] = rng.uniform(0.1, 1.0) * rng.choice([-1.0, 1.0]) * 1e-3
-    target = np.r_[TARGET, 1.0]
-
-    def seen(q: np.ndarray, e: np.ndarray) -> np.ndarray:  # the target in the instrument frame, on the robot with errors e
-        return (INSTRUMENT @ kinematics.tool_pose(q, e) @ target)[:, :3]
-
+    errors = realistic_errors(machine)
     q_train, q_held = random_configurations(machine, 60, 31), random_configurations(machine, 60, 32)
-    p_train = seen(q_train, errors) + NOISE * np.random.default_rng(1031).standard_normal((60, 3))
-    p_held = seen(q_held, errors) + NOISE * np.random.default_rng(1032).standard_normal((60, 3))
-    truth = seen(q_held, errors)
+    p_train = tracker_positions(kinematics, q_train, errors, noise_seed=1031)
+    p_held = tracker_positions(kinematics, q_held, errors, noise_seed=1032)
+    truth = tracker_positions(kinematics, q_held, errors)
     train_csv = write_postures(folder / "train.csv", machine.actuated, q_train, p_train)
     held_csv = write_postures(folder / "held.csv", machine.actuated, q_held, p_held)
     options = SerialOptions(noise=NOISE)

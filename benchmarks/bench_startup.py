@@ -33,23 +33,17 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from kincal.model.kinematics import Kinematics  # noqa: E402
 from kincal.serial.calibration import load_serial  # noqa: E402
 
-ARM = REPO / "machines" / "arm6r" / "arm6r.urdf"
-PAPER = REPO / "machines" / "tsai_pkm" / "paper_experiment.yaml"
-NOISE = 15e-6
-POSTURES = 60
-INSTRUMENT = np.eye(4)  # 2.7 m away, turned by 2 rad, as in bench_serial.py
-INSTRUMENT[:3, :3] = __import__("scipy.spatial.transform", fromlist=["Rotation"]).Rotation.from_euler("XYZ", [0.3, -0.2, 2.0]).as_matrix()
-INSTRUMENT[:3, 3] = [2.5, -1.0, 0.4]
-TARGET = np.array([0.02, -0.03, 0.12, 1.0])
+sys.path.insert(0, str(REPO / "benchmarks"))
+from simulated_arm import ARM, NOISE, TIP, random_configurations, realistic_errors, tracker_positions, write_postures  # noqa: E402
 
+PAPER = REPO / "machines" / "tsai_pkm" / "paper_experiment.yaml"
+POSTURES = 60
 
 FIGURES = """
 import json
@@ -63,20 +57,10 @@ for draw in (figures.residual_figure_png, figures.residual_histogram_png, figure
 
 
 def postures_csv(path: Path) -> Path:
-    """60 postures of arm6r with geometric errors, seen by a tracker with 15 µm noise (kincal's joint + x,y,z CSV)."""
-    machine = load_serial(ARM, "tool0")
-    kinematics = Kinematics(machine)
-    rng = np.random.default_rng(1)
-    errors = np.zeros(len(machine.parameters))
-    for term in machine.error_terms:
-        if machine.joint(term.joint).type != "fixed":
-            errors[term.parameter] = rng.uniform(0.1, 1.0) * rng.choice([-1.0, 1.0]) * 1e-3
-    limits = np.array([machine.joint(n).limits or (-np.pi, np.pi) for n in machine.actuated])
-    q = limits[:, 0] + (limits[:, 1] - limits[:, 0]) * np.random.default_rng(31).random((POSTURES, len(limits)))
-    seen = (INSTRUMENT @ kinematics.tool_pose(q, errors) @ TARGET)[:, :3] + NOISE * np.random.default_rng(1031).standard_normal((POSTURES, 3))
-    rows = [",".join([*machine.actuated, "x", "y", "z"])] + [",".join(repr(float(v)) for v in (*a, *b)) for a, b in zip(q, seen)]
-    path.write_text("# simulated: m, rad\n" + "\n".join(rows) + "\n")
-    return path
+    """60 postures of the simulated arm (``benchmarks/simulated_arm.py``) seen by the tracker with 15 µm noise (kincal's joint + x,y,z CSV)."""
+    machine = load_serial(ARM, TIP)
+    q = random_configurations(machine, POSTURES, 31)
+    return write_postures(path, machine.actuated, q, tracker_positions(Kinematics(machine), q, realistic_errors(machine), noise_seed=1031))
 
 
 def timed(command: list[str]) -> tuple[float, float]:
@@ -107,10 +91,10 @@ def main() -> None:
         cases = {
             "kincal --help": [*kincal, "--help"],
             "kincal machines": [*kincal, "machines"],
-            f"kincal calibrate arm6r ({POSTURES} postures, --out)": [*kincal, "calibrate", str(ARM), str(csv), "--tip", "tool0",
+            f"kincal calibrate arm6r ({POSTURES} postures, --out)": [*kincal, "calibrate", str(ARM), str(csv), "--tip", TIP,
                                                                    "--noise", f"{NOISE}m", "--out", str(folder / "calibrated")],
             "kincal run paper_experiment.yaml": [*kincal, "run", str(PAPER)],
-            f"  calibrate without --out (no report)": [*kincal, "calibrate", str(ARM), str(csv), "--tip", "tool0", "--noise", f"{NOISE}m"],
+            "  calibrate without --out (no report)": [*kincal, "calibrate", str(ARM), str(csv), "--tip", TIP, "--noise", f"{NOISE}m"],
             "  floor: import matplotlib (Figure, Agg)": [sys.executable, "-c", "import matplotlib.figure, matplotlib.backends.backend_agg"],
             "  floor: that + the report's five figures": [sys.executable, "-c", FIGURES.format(results=str(folder / "calibrated" / "results.json"))],
         }
