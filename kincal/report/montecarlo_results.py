@@ -13,10 +13,9 @@ from typing import Any
 
 import numpy as np
 
-import kincal
 from kincal.compensation.residual_spread import ResidualSpread, summary
 from kincal.planning.montecarlo import MonteCarlo
-from kincal.report.results import SCHEMA, SCHEMA_VERSION, finite
+from kincal.report.results import document_header, finite, pruning_fields
 from kincal.report.units import parameter_display
 
 FAILURES_SHOWN = 5
@@ -44,9 +43,7 @@ def _error_sources(mc: MonteCarlo) -> list[dict[str, Any]]:
         for key, values in statistics.items():
             entry[key] = float(values[position[j]]) if j in position else None
         if step is not None:
-            entry["reason"] = step.reason
-            if step.status == "correlated":
-                entry["merged_into"] = {parameters[k].name: c for k, c in step.merged_into.items()}
+            entry.update(pruning_fields(step, parameters))
         entries.append(entry)
     return entries
 
@@ -78,12 +75,7 @@ def montecarlo_document(mc: MonteCarlo, spread: ResidualSpread | None = None) ->
     options = mc.options
     base = mc.base
     document = {
-        "schema": SCHEMA,
-        "schema_version": SCHEMA_VERSION,
-        "kincal_version": kincal.__version__,
-        "command": "montecarlo",
-        "experiment": str(experiment.path),
-        "machine": experiment.machine.name,
+        **document_header("montecarlo", experiment),
         "simulated": True,
         "runs": len(mc.runs),
         "seed": options.seed,

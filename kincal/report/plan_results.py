@@ -15,11 +15,10 @@ from typing import Any
 
 import numpy as np
 
-import kincal
 from kincal.planning.design import SHOWN_REASONS, Design
 from kincal.planning.plan import NO_READINGS, PINNED_RATIO, Plan
 from kincal.model.parameters import Parameter
-from kincal.report.results import SCHEMA, SCHEMA_VERSION, error_source_entries, finite
+from kincal.report.results import document_header, error_source_entries, finite
 from kincal.report.units import parameter_display
 
 
@@ -69,12 +68,7 @@ def plan_document(plan: Plan, command: str = "plan") -> dict[str, Any]:
         interpolation = {"max_abs": error.max_abs, "max_relative": error.max_relative, "control_poses": error.control_poses}
     kept = bool(plan.pruning.kept)
     document = {
-        "schema": SCHEMA,
-        "schema_version": SCHEMA_VERSION,
-        "kincal_version": kincal.__version__,
-        "command": command,
-        "experiment": str(experiment.path),
-        "machine": experiment.machine.name,
+        **document_header(command, experiment),
         "plan": {"noise": "datasheet", "residual_variance": 1.0, "pinned_ratio": PINNED_RATIO, "note": NO_READINGS},
         "measurement_count": int(plan.model.size),
         "sample_count": int(plan.model.sample_count),

@@ -45,6 +45,22 @@ def finite(value: Any) -> Any:
     return value
 
 
+def document_header(command: str, experiment: Experiment) -> dict[str, Any]:
+    """The keys every ``kincal-results`` document starts with: schema, version, command, experiment file, machine."""
+    return {
+        "schema": SCHEMA, "schema_version": SCHEMA_VERSION, "kincal_version": kincal.__version__, "command": command,
+        "experiment": str(experiment.path), "machine": experiment.machine.name,
+    }
+
+
+def pruning_fields(step: Any, parameters: list[Parameter]) -> dict[str, Any]:
+    """A pruned error source's ``reason`` and, when it was correlated, ``merged_into`` (kept name: coefficient)."""
+    fields: dict[str, Any] = {"reason": step.reason}
+    if step.status == "correlated":
+        fields["merged_into"] = {parameters[k].name: c for k, c in step.merged_into.items()}
+    return fields
+
+
 def _evaluation(evaluation: Evaluation) -> dict[str, Any]:
     return {"before": evaluation.before, "after": evaluation.after}
 
@@ -95,9 +111,7 @@ def error_source_entries(experiment: Experiment, pruning: PruningResult, kept_va
         if j in terms:
             entry["joint"], entry["component"] = terms[j].joint, terms[j].component
         if step is not None:
-            entry["reason"] = step.reason
-            if step.status == "correlated":
-                entry["merged_into"] = {parameters[k].name: c for k, c in step.merged_into.items()}
+            entry.update(pruning_fields(step, parameters))
         entries.append(entry)
     return entries
 
@@ -174,12 +188,7 @@ def results_document(result: Identification, command: str, serial: dict[str, Any
         residuals["cross_validation"] = _cross_validation(result.cross_validation)
     setups, samples = _setups(result)
     document = {
-        "schema": SCHEMA,
-        "schema_version": SCHEMA_VERSION,
-        "kincal_version": kincal.__version__,
-        "command": command,
-        "experiment": str(experiment.path),
-        "machine": experiment.machine.name,
+        **document_header(command, experiment),
         "simulated": experiment.simulated,
         "measurement_count": int(result.observed.size),
         "sample_count": int(result.model.sample_count),
