@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -68,6 +69,10 @@ def test_identify_measured_ballbar_files_with_huber_validation_and_report(measur
     assert ("bb/B", 20) in rejected and len(rejected) <= 3  # the outlier, and at most a couple of 3-sigma tails
     validation = document["residuals"]["validation"]
     assert validation["source"] == str(measured / "held_out" / "measurements")
+    inputs = {item["role"]: item["path"] for item in document["provenance"]["inputs"]}
+    for label in "ABC":  # each held-out file named, as each training one
+        assert Path(inputs[f"held-out bb/{label}"]).name == Path(inputs[f"measurements bb/{label}"]).name == f"bb_{label}.csv"
+        assert Path(inputs[f"held-out bb/{label}"]).parent == measured / "held_out" / "measurements"
     # the held-out circles are predicted to their noise (the calibrated model is right) and far better than before
     assert validation["after"]["rms"] < 1.5 * NOISE < 0.1 * validation["before"]["rms"]
     by_name = {e["name"]: e for e in document["error_sources"]}

@@ -18,6 +18,7 @@ nothing.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import re
@@ -547,6 +548,11 @@ def test_cli_writes_urdf_results_and_report(capsys, tmp_path, arm):
     validation = document["residuals"]["validation"]
     assert validation["after"]["rms"] < 1.5 * TRACKER_NOISE * np.sqrt(3)
     assert {"none", "offsets", "full", "prior"} <= set(document["residuals"]["cross_validation"]["results"])
+    inputs = {item["role"]: item for item in document["provenance"]["inputs"]}
+    assert set(inputs) == {"machine", "postures mocap/train", "held-out mocap/held_out"}  # machine: the URDF itself
+    for role, path in (("postures mocap/train", csv), ("held-out mocap/held_out", held_csv)):  # both CSVs by their bytes
+        assert Path(inputs[role]["path"]).resolve() == path.resolve()
+        assert inputs[role]["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
     report = (out / "report.html").read_text()
     assert "data:image/png;base64," in report and "<table>" in report
     # the same files, from the SI file, agree: units were converted

@@ -131,6 +131,7 @@ class Identification:
         training: residuals before and after on the training readings (every sample).
         validation: on held-out readings, or None.
         validation_source: what the held-out readings were.
+        validation_files: the files they were read from, by held-out set-up label (those that have one).
         validation_model: their measurement model.
         cross_validation: K-fold cross-validation of the parameter sets and the prior, or None.
         choice: with ``parameters: auto``, what was chosen and why.
@@ -164,6 +165,7 @@ class Identification:
     rejection: dict[str, float] | None = None
     validation: Evaluation | None = None
     validation_source: str | None = None
+    validation_files: dict[str, Path] = field(default_factory=dict)
     validation_model: MeasurementModel | None = None
     cross_validation: CrossValidation | None = None
     choice: ModelChoice | None = None
@@ -466,6 +468,10 @@ def identify(
             prediction_sigma=prediction_sigma(result.validation_model, result.values(), result.pruning.kept, result.final.covariance),
         )
         result.validation_source = held_out.source
+        result.validation_files = {
+            entry.label: Path(file) if file is not None else Path(entry.postures.measurements.path)
+            for entry, file in zip(held_out.setups, held_out.files) if file is not None or entry.postures is not None
+        }
         lap("validation")
     if experiment.cross_validate:
         candidates = standard_candidates(options)

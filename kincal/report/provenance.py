@@ -3,7 +3,8 @@
 Each input file is named as the run used it and identified by the SHA-256 of its bytes, so a
 reader can check that a report belongs to the files at hand (``sha256sum FILE``). The inputs are
 the experiment file, the machine's YAML and URDF, and the measured readings: each set-up's
-measurement file (measured experiments only; a simulation reads none) or its postures file.
+measurement file (measured experiments only; a simulation reads none) or its postures file, and
+the held-out readings' files (``--validate``).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def sha256_of(path: Path) -> str:
 
 
 def input_files(result: Identification) -> list[tuple[str, Path]]:
-    """``(role, path)`` of every file the run read, each once, in the order: experiment, machine, urdf, readings."""
+    """``(role, path)`` of every file the run read, each once, in the order: experiment, machine, urdf, readings, held-out readings."""
     experiment = result.experiment
     candidates: list[tuple[str, Path | None]] = [
         ("experiment", experiment.path), ("machine", experiment.machine.source), ("urdf", experiment.machine.urdf_path),
@@ -43,6 +44,7 @@ def input_files(result: Identification) -> list[tuple[str, Path]]:
             candidates.append((f"postures {entry.label}", entry.postures.measurements.path))
         elif not experiment.simulated:
             candidates.append((f"measurements {entry.label}", entry.measurements))
+    candidates += [(f"held-out {label}", path) for label, path in result.validation_files.items()]
     found, seen = [], set()
     for role, path in candidates:
         if path is None or not Path(path).is_file():
