@@ -47,16 +47,25 @@ def main() -> None:
         "full geometry, --select cv --loss huber": dataclasses.replace(full, select="cv", loss="huber"),
     }
     print(f"default calibrate (parameters: auto): {default_time:.2f} s in-process; chose {default.choice.chosen}\n")
-    header = "| fit | training | " + " | ".join(f"{'leave-one-out' if k == 37 else f'{k}-fold'} (time)" for k in args.folds) + " |"
+
+    def cross_validated(label: str, fit, folds: int) -> tuple[float, float]:
+        """The K-fold RMS per posture (m) of one fit and its time (s)."""
+        start = time.perf_counter()
+        cv = cross_validation(default.model, default.observed, default.sigma, default.matrix, default.nominal, {"x": (label, fit)}, folds, 0)
+        return cv.results["x"]["rms"], time.perf_counter() - start
+
+    baseline = {k: cross_validated("full geometry", full, k)[1] for k in args.folds}  # the ratios' baseline, this process
+    print("time ratios: against the full geometry's plain least squares on the same folds, timed first: "
+          + ", ".join(f"{k} folds {seconds:.2f} s" for k, seconds in baseline.items()) + "\n")
+    header = "| fit | training | " + " | ".join(f"{'leave-one-out' if k == 37 else f'{k}-fold'} (time, ratio)" for k in args.folds) + " |"
     print(header)
     print("|" + "---|" * (2 + len(args.folds)))
     for label, fit in options.items():
         trained = calibrate(TIAGO / "tiago.urdf", TIAGO / "train.csv", TIP, SerialOptions(fit=fit), kinematics=kinematics).identification
         cells = [label, f"{trained.training.after['rms'] * 1e3:.3f}"]
         for folds in args.folds:
-            start = time.perf_counter()
-            cv = cross_validation(default.model, default.observed, default.sigma, default.matrix, default.nominal, {"x": (label, fit)}, folds, 0)
-            cells.append(f"{cv.results['x']['rms'] * 1e3:.3f} ({time.perf_counter() - start:.1f} s)")
+            rms, seconds = cross_validated(label, fit, folds)
+            cells.append(f"{rms * 1e3:.3f} ({seconds:.2f} s, {seconds / baseline[folds]:.2f}x)")
         print("| " + " | ".join(cells) + " |", flush=True)
 
 
