@@ -153,9 +153,13 @@ def refine_nonlinear(
             solution is reached, use the exact one.
 
     It stops when a step would change the parameters by less than ``XTOL`` of their norm,
-    ``|δ| < XTOL (XTOL + |x|)`` (then the step is not taken: the point where readings and ``M``
-    were last evaluated is the estimate), or a step lowered the cost by less than ``FTOL`` of it;
-    the trust region, if it takes over, stops on the same tests (scipy's ``xtol``, ``ftol``).
+    ``|δ| < XTOL (XTOL + |x|)``, or would lower the linearised cost by less than ``FTOL`` of the
+    cost, ``|f|^2 - |f + J δ|^2 = |J δ|^2 <= FTOL |f|^2`` (the Gauss-Newton decrement: such a step
+    is below the cost's round-off, and taking it could only hand a converged fit to the trust
+    region on a rounding-level rise of the cost); then the step is not taken: the point where
+    readings and ``M`` were last evaluated is the estimate. It also stops when a step lowered the
+    cost by less than ``FTOL`` of it; the trust region, if it takes over, stops on the same tests
+    (scipy's ``xtol``, ``ftol``).
 
     Raises:
         SolverError: the solver did not converge.
@@ -188,7 +192,8 @@ def refine_nonlinear(
     cost = float(f @ f)
     while True:  # Gauss-Newton from the linear solution
         step = tall_lstsq(jacobian * scale, -f) * scale
-        if np.linalg.norm(step) < XTOL * (XTOL + np.linalg.norm(x)):
+        predicted = float(np.sum((jacobian @ step) ** 2))  # |f|^2 - |f + J δ|^2 for the least-squares δ
+        if np.linalg.norm(step) < XTOL * (XTOL + np.linalg.norm(x)) or predicted <= FTOL * cost:
             if not exact:  # only the exact M can tell that x is the solution
                 jacobian, exact = weighted_jacobian(x), True
                 continue
