@@ -524,22 +524,30 @@ class Kinematics:
         """
         count = len(q)
         active = np.arange(count)
-        jacobian: np.ndarray | None = None
+        stored: np.ndarray | None = None  # the Jacobians at the solutions, transposed (N, len(unknowns), m)
         last_step = np.full(count, np.inf)
         for _ in range(max_iterations + 1):
             residual, derivative = step(q, active)
+            every = len(active) == count
             size = np.max(np.abs(residual[:, :, 0]), axis=1) if residual.shape[1] else np.zeros(len(active))
-            scale = 1.0 + np.max(np.abs(q[active]), axis=1)
+            scale = 1.0 + np.max(np.abs(q if every else q[active]), axis=1)
             at_round_off = (last_step[active] <= 1e-14 * scale) & (size <= 1e-9 * scale)
             done = (size <= tolerance) | at_round_off
-            if keep_jacobian:  # each pose's Jacobian at its solution, stored once
-                if jacobian is None:
-                    jacobian = np.zeros((count, *derivative.shape[1:]))
-                jacobian[active[done]] = derivative[done]
+            # Copies go through the transpose: a batch's J is the transposed view of C-ordered blocks,
+            # so that each pose's J is one contiguous block to copy, not a strided gather.
             if done.all():
-                return jacobian
+                if not keep_jacobian:
+                    return None
+                if stored is None:  # every pose converged at once: its Jacobians as they came
+                    return derivative
+                stored[active] = np.swapaxes(derivative, 1, 2)
+                return np.swapaxes(stored, 1, 2)
             if done.any():  # else no copies
-                active, residual, derivative = active[~done], residual[~done], derivative[~done]
+                if keep_jacobian:  # each pose's Jacobian at its solution, stored once
+                    if stored is None:
+                        stored = np.empty((count, derivative.shape[2], derivative.shape[1]))
+                    stored[active[done]] = np.swapaxes(derivative, 1, 2)[done]
+                active, residual, derivative = active[~done], residual[~done], np.swapaxes(np.swapaxes(derivative, 1, 2)[~done], 1, 2)
             if derivative.shape[1] == derivative.shape[2]:
                 try:
                     delta = np.linalg.solve(derivative, -residual)[:, :, 0]
