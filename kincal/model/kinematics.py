@@ -382,7 +382,8 @@ class Kinematics:
         :data:`PATH_REACH` (m of position, rad of rotation) of ``a`` and ``b`` from their
         configurations interpolated: with ``t = (i - a) / S``, the parabola
         ``(t-1)(t-2)/2 q_a - t(t-2) q_b + t(t-1)/2 q_c`` when ``c`` is that close too, else the
-        line ``(1-t) q_a + t q_b`` (``q_a`` alone past the last anchor); the others from the home again. Newton converges quadratically, so from a start that close
+        line ``(1-t) q_a + t q_b`` (``q_a`` alone past the last anchor); the others from the home again (the anchors are not solved
+        twice). Newton converges quadratically, so from a start that close
         it needs 1-2 steps instead of the 4-5 from the home, to the same 1e-14 solution on the
         same branch; a trajectory too coarse to have such neighbours is solved from the home
         only. Should either solve fail, all of it is solved again from the home, for
@@ -418,7 +419,11 @@ class Kinematics:
             guess[near] = np.where(
                 quadratic, (t - 1.0) * (t - 2.0) / 2.0 * first - t * (t - 2.0) * second + t * (t - 1.0) / 2.0 * third, (1.0 - t) * first + t * second,
             )
-            return self.solve_inverse(poses, e, guess=guess)
+            rest = index % PATH_STRIDE != 0  # the anchors are solved (and checked) already
+            q = np.empty((count, self.n_q))
+            q[::PATH_STRIDE] = anchors
+            q[rest] = self.solve_inverse(poses[rest], e, guess=guess[rest])
+            return q
         except PoseError:
             return self.solve_inverse(poses, e)
 
@@ -542,19 +547,22 @@ class Kinematics:
                     return derivative
                 stored[active] = np.swapaxes(derivative, 1, 2)
                 return np.swapaxes(stored, 1, 2)
+            pending = None
             if done.any():  # else no copies
                 if keep_jacobian:  # each pose's Jacobian at its solution, stored once
-                    if stored is None:
-                        stored = np.empty((count, derivative.shape[2], derivative.shape[1]))
-                    stored[active[done]] = np.swapaxes(derivative, 1, 2)[done]
-                active, residual, derivative = active[~done], residual[~done], np.swapaxes(np.swapaxes(derivative, 1, 2)[~done], 1, 2)
-            if derivative.shape[1] == derivative.shape[2]:
-                try:
-                    delta = np.linalg.solve(derivative, -residual)[:, :, 0]
-                except np.linalg.LinAlgError:
-                    delta = (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
-            else:
-                delta = (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
+                    if stored is None and every:  # this batch's Jacobians become the store; the others' rows are overwritten later
+                        stored = np.swapaxes(derivative, 1, 2)
+                    else:
+                        if stored is None:
+                            stored = np.empty((count, derivative.shape[2], derivative.shape[1]))
+                        stored[active[done]] = np.swapaxes(derivative, 1, 2)[done]
+                if 4 * np.count_nonzero(done) >= len(done):
+                    active, residual, derivative = active[~done], residual[~done], np.swapaxes(np.swapaxes(derivative, 1, 2)[~done], 1, 2)
+                else:  # few converged: solving theirs too costs less than copying the others' Jacobians
+                    pending = ~done
+            delta = _newton_step(derivative, residual, pending)
+            if pending is not None:
+                active = active[pending]
             largest = np.max(np.abs(delta), axis=1, keepdims=True)
             delta *= np.minimum(1.0, 0.5 / np.maximum(largest, 1e-300))  # at most 0.5 (m or rad) per step
             if len(active) == count and len(unknowns) == q.shape[1]:
@@ -607,6 +615,24 @@ class Kinematics:
             return
         rows = closure_rows_function(self.machine, self.frame_poses, self.q, self.e)
         self.mobility = check_mobility(self.machine, rows, self.actuated_index, self.passive_index)
+
+
+def _newton_step(derivative: np.ndarray, residual: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    """``-J^-1 r`` per pose (``J^+`` when not square or singular), (count, n); ``rows``: only those poses wanted (a mask).
+
+    With ``rows``, every pose's system is solved and the wanted ones kept (each pose's solve is its
+    own, so the same numbers); should one of the others be singular, the wanted ones are solved alone.
+    """
+    if derivative.shape[1] == derivative.shape[2]:
+        try:
+            delta = np.linalg.solve(derivative, -residual)[:, :, 0]
+            return delta if rows is None else delta[rows]
+        except np.linalg.LinAlgError:
+            if rows is not None:
+                return _newton_step(np.swapaxes(np.swapaxes(derivative, 1, 2)[rows], 1, 2), residual[rows])
+    elif rows is not None:
+        derivative, residual = derivative[rows], residual[rows]
+    return (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
 
 
 def _rows(errors: np.ndarray, rows: np.ndarray) -> np.ndarray:
