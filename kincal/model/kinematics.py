@@ -43,6 +43,9 @@ PATH_STRIDE = 16
 """:meth:`Kinematics.solve_trajectory`: one pose in this many is solved from the home."""
 PATH_REACH = 5e-3
 """... and a pose this close to it (m of position, rad of rotation) from its solution."""
+SCREEN_STRIDE = 16
+"""The conditioning screen inverts one Jacobian in this many and bounds the others' inverses from it (:meth:`Kinematics._check_conditioning`)."""
+
 
 
 @dataclass(frozen=True)
@@ -578,22 +581,23 @@ class Kinematics:
     def _check_conditioning(self, jacobian: np.ndarray, shown: np.ndarray, what: str) -> None:
         """Raise for the first pose whose Jacobian's condition number ``σ_max / σ_min`` exceeds the machine's threshold.
 
-        A square Jacobian is screened first by ``|J|_F |J^-1|_F`` (an LU inverse, about 2.5 times
-        cheaper than an SVD), which is at least ``σ_max / σ_min``: only the poses it does not
-        clear get their singular values.
+        A square Jacobian ``J`` is screened first by an upper bound of ``|J|_F |J^-1|_F``, which is
+        at least ``σ_max / σ_min``: only the poses it does not clear get their singular values.
+        One pose in :data:`SCREEN_STRIDE` (the references ``r``) gets an LU inverse ``X_r``; pose ``i``
+        after it, ``E = J_i - J_r``, with ``|X_r|_F |E|_F < 1/2`` has ``J_i^-1 = (I + X_r E)^-1 X_r`` and so
+
+            |J_i^-1|_F <= |X_r|_F / (1 - |X_r|_F |E|_F)
+
+        (a Neumann series): along a trajectory, the poses between two references cost a difference
+        instead of an inverse. A pose too far from its reference gets its own inverse.
         """
         if jacobian.size == 0:
             return
         threshold = self.machine.singularity_condition
         suspects = np.arange(len(jacobian))
         if jacobian.shape[1] == jacobian.shape[2]:
-            try:
-                inverse = np.linalg.inv(jacobian)
-            except np.linalg.LinAlgError:
-                inverse = None
-            if inverse is not None:
-                bound = np.sqrt(np.einsum("nij,nij->n", jacobian, jacobian) * np.einsum("nij,nij->n", inverse, inverse))  # |J|_F |J^-1|_F
-                suspects = np.flatnonzero(~(bound <= threshold))  # NaN is a suspect
+            bound = _inverse_bound(jacobian)
+            suspects = np.flatnonzero(~(bound <= threshold))  # NaN is a suspect
         if not suspects.size:
             return
         singular = np.linalg.svd(jacobian[suspects], compute_uv=False)
@@ -633,6 +637,46 @@ def _newton_step(derivative: np.ndarray, residual: np.ndarray, rows: np.ndarray 
     elif rows is not None:
         derivative, residual = derivative[rows], residual[rows]
     return (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
+
+
+def _take(matrices: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``matrices[rows]``, through the transpose: Newton's Jacobians are transposed views of C-ordered blocks."""
+    return np.swapaxes(np.swapaxes(matrices, 1, 2)[rows], 1, 2)
+
+
+def _frobenius(matrices: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.einsum("...ij,...ij->...", matrices, matrices))
+
+
+def _inverse_bound(jacobian: np.ndarray) -> np.ndarray:
+    """``|J|_F`` times an upper bound of ``|J^-1|_F`` per pose (N,), NaN where none: :meth:`Kinematics._check_conditioning`."""
+    count, stride = len(jacobian), SCREEN_STRIDE
+    norm = _frobenius(jacobian)
+    inverse_norm = np.full(count, np.nan)
+    references = np.arange(0, count, stride)
+    try:
+        reference_norm = _frobenius(np.linalg.inv(_take(jacobian, references) if count > stride else jacobian))
+    except np.linalg.LinAlgError:
+        reference_norm = None
+    if reference_norm is not None and count > stride:
+        full = count - count % stride  # the poses of whole strides, then the rest after the last reference
+        gap = np.empty(count)
+        gap[:full] = _frobenius(jacobian[:full].reshape(-1, stride, *jacobian.shape[1:]) - jacobian[references[: full // stride], None]).reshape(-1)
+        gap[full:] = _frobenius(jacobian[full:] - jacobian[full]) if full < count else 0.0  # their reference is pose `full`
+        factor = np.repeat(reference_norm, stride)[:count]
+        product = factor * gap
+        near = product < 0.5
+        inverse_norm[near] = factor[near] / (1.0 - product[near])
+    elif reference_norm is not None:
+        inverse_norm = reference_norm
+    others = np.flatnonzero(~(inverse_norm >= 0.0))  # no bound yet (NaN): an inverse of their own
+    if others.size:
+        part = jacobian if others.size == count else _take(jacobian, others)
+        try:
+            inverse_norm[others] = _frobenius(np.linalg.inv(part))
+        except np.linalg.LinAlgError:
+            pass  # NaN: suspects
+    return norm * inverse_norm
 
 
 def _rows(errors: np.ndarray, rows: np.ndarray) -> np.ndarray:
