@@ -28,6 +28,14 @@ COMPILED_CHUNK = 1024
 """The block of a compiled function: its map costs little to build, and each evaluation of a block
 starts CasADi's threads, so that 1,024 points a block evaluate the Tsai PKM's forward step and tool
 pose about 1.5 times as fast as 256 (``benchmarks/bench_scale.py``)."""
+SERIAL_INSTRUCTIONS = 1000
+"""A function of fewer CasADi instructions than this is mapped serially, not on :data:`THREADS` threads: starting
+the threads of every block costs more than they save (the Tsai PKM's tool pose, 262 instructions, and a ball bar's
+reading take 2-3 times as long on two threads as on one)."""
+COMPILED_SERIAL_INSTRUCTIONS = 4000
+"""... and so does a compiled function below this many, which costs about 8 times less per instruction: the Tsai
+PKM's forward and inverse steps (about 2,600) run as fast on one thread as on two, for 30 % less CPU; its sensitivity
+(6,114) gains from the second thread."""
 
 
 RETAINED_BYTES = 1 << 30
@@ -105,8 +113,8 @@ class BatchFunction:
     A mapped function reads and writes column-major blocks ``rows x (count * cols)``, which are
     the C-ordered arrays ``(count * cols, rows)``: numpy arrays are handed over without
     conversion through CasADi matrices. A batch is evaluated in blocks (:func:`block_sizes`) of
-    :data:`CHUNK` points, :data:`COMPILED_CHUNK` once compiled; the mapped function of each block
-    size is built once.
+    :data:`CHUNK` points, :data:`COMPILED_CHUNK` once compiled, each on :data:`THREADS` threads or, for a
+    cheap function, serially (:attr:`threads`); the mapped function of each block size is built once.
 
     Args:
         function: a function whose outputs are dense.
@@ -123,6 +131,11 @@ class BatchFunction:
         self.cache_dir = cache_dir
         self._mapped: dict[int, tuple[ca.Function, object, object]] = {}
         self.chunk = CHUNK
+        try:
+            self.instructions: int | None = function.n_instructions()
+        except RuntimeError:  # a compiled (external) function does not say
+            self.instructions = None
+        self.compiled = False  # by _compile
 
     def _compile(self) -> None:
         """Replace the function by its compiled code, once (:attr:`jit_points`)."""
@@ -133,10 +146,18 @@ class BatchFunction:
             return
         self._mapped = {}
         self.chunk = COMPILED_CHUNK
+        self.compiled = True
+
+    @property
+    def threads(self) -> int:
+        """The threads a block is evaluated on: 1 for a function too cheap to gain from more (:data:`SERIAL_INSTRUCTIONS`)."""
+        if self.instructions is None:
+            return THREADS
+        return 1 if self.instructions < (COMPILED_SERIAL_INSTRUCTIONS if self.compiled else SERIAL_INSTRUCTIONS) else THREADS
 
     def _block(self, size: int) -> tuple[object, object]:
         if size not in self._mapped:
-            mapped = self.function.map(size, "thread", THREADS)
+            mapped = self.function.map(size, "thread", THREADS) if self.threads > 1 else self.function.map(size, "serial")
             self._mapped[size] = (mapped, *mapped.buffer())
         return self._mapped[size][1:]
 
