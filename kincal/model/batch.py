@@ -141,7 +141,7 @@ class BatchFunction:
         """Replace the function by its compiled code, once (:attr:`jit_points`)."""
         self.jit_points = None
         try:
-            self.function = compile_function(self.function, self.cache_dir)
+            self.function = compile_function(common_subexpressions(self.function), self.cache_dir)
         except (CompilerError, OSError):  # no compiler, or no writable cache: the VM gives the same numbers
             return
         self._mapped = {}
@@ -208,7 +208,18 @@ class BatchFunction:
 def dense_function(name: str, inputs: list, outputs: list, input_names: list[str], output_names: list[str]) -> ca.Function:
     """A CasADi function with dense outputs, as :class:`BatchFunction` needs.
 
-    Common subexpressions are eliminated (``cse``): about 15 % fewer VM instructions for the
-    sensitivity of the Tsai PKM.
+    Built without eliminating common subexpressions: that costs more to build (0.07 s instead of
+    0.02 s for the Tsai PKM's four kinematics functions) than it saves on the virtual machine's
+    small batches, for the same numbers; what is compiled is eliminated first
+    (:func:`common_subexpressions`).
     """
-    return ca.Function(name, inputs, [ca.densify(o) for o in outputs], input_names, output_names, {"cse": True})
+    return ca.Function(name, inputs, [ca.densify(o) for o in outputs], input_names, output_names)
+
+
+def common_subexpressions(function: ca.Function) -> ca.Function:
+    """``function`` with its common subexpressions eliminated (``cse``), for compiling: about 15 % fewer operations for the
+    Tsai PKM's sensitivity, the same numbers. A function other than an SX one is returned as it is."""
+    if not function.is_a("SXFunction"):
+        return function
+    inputs = [function.sx_in(i) for i in range(function.n_in())]
+    return ca.Function(function.name(), inputs, function.call(inputs), function.name_in(), function.name_out(), {"cse": True})

@@ -32,7 +32,7 @@ import casadi as ca
 import numpy as np
 
 from kincal.errors import ConvergenceError, OutsideWorkspaceError, PoseError, SingularPoseError
-from kincal.model.batch import JIT_POINTS, BatchFunction, dense_function
+from kincal.model.batch import JIT_POINTS, BatchFunction, common_subexpressions, dense_function
 from kincal.model.compiled import compile_function
 from kincal.model.machine import Machine
 from kincal.model.mobility import check_mobility, closure_rows_function
@@ -181,7 +181,7 @@ class Kinematics:
     def _function(self, name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str], output_names: list[str]) -> ca.Function:
         """A CasADi function with dense outputs (for the buffer interface), compiled when ``jit``."""
         function = dense_function(f"{self._tag}_{name}", inputs, outputs, input_names, output_names)
-        return compile_function(function, self.cache_dir) if self.jit is True else function
+        return compile_function(common_subexpressions(function), self.cache_dir) if self.jit is True else function
 
     @cached_property
     def tool_function(self) -> ca.Function:
