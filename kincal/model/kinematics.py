@@ -47,7 +47,6 @@ SCREEN_STRIDE = 16
 """The conditioning screen inverts one Jacobian in this many and bounds the others' inverses from it (:meth:`Kinematics._check_conditioning`)."""
 
 
-
 @dataclass(frozen=True)
 class Sensitivity:
     """First-order effect of errors and commands on the tool pose at a batch of poses.
@@ -560,7 +559,7 @@ class Kinematics:
                             stored = np.empty((count, derivative.shape[2], derivative.shape[1]))
                         stored[active[done]] = np.swapaxes(derivative, 1, 2)[done]
                 if 4 * np.count_nonzero(done) >= len(done):
-                    active, residual, derivative = active[~done], residual[~done], np.swapaxes(np.swapaxes(derivative, 1, 2)[~done], 1, 2)
+                    active, residual, derivative = active[~done], residual[~done], _take(derivative, ~done)
                 else:  # few converged: solving theirs too costs less than copying the others' Jacobians
                     pending = ~done
             delta = _newton_step(derivative, residual, pending)
@@ -633,18 +632,20 @@ def _newton_step(derivative: np.ndarray, residual: np.ndarray, rows: np.ndarray 
             return delta if rows is None else delta[rows]
         except np.linalg.LinAlgError:
             if rows is not None:
-                return _newton_step(np.swapaxes(np.swapaxes(derivative, 1, 2)[rows], 1, 2), residual[rows])
+                return _newton_step(_take(derivative, rows), residual[rows])
     elif rows is not None:
         derivative, residual = derivative[rows], residual[rows]
     return (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
 
 
 def _take(matrices: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """``matrices[rows]``, through the transpose: Newton's Jacobians are transposed views of C-ordered blocks."""
+    """``matrices[rows]`` (an index or a mask), through the transpose: Newton's Jacobians are transposed views of C-ordered
+    blocks, so that each matrix is one contiguous block to copy, not a strided gather."""
     return np.swapaxes(np.swapaxes(matrices, 1, 2)[rows], 1, 2)
 
 
 def _frobenius(matrices: np.ndarray) -> np.ndarray:
+    """``|A|_F`` of each matrix of a stack."""
     return np.sqrt(np.einsum("...ij,...ij->...", matrices, matrices))
 
 
