@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import casadi as ca
@@ -25,6 +28,70 @@ COMPILED_CHUNK = 1024
 """The block of a compiled function: its map costs little to build, and each evaluation of a block
 starts CasADi's threads, so that 1,024 points a block evaluate the Tsai PKM's forward step and tool
 pose about 1.5 times as fast as 256 (``benchmarks/bench_scale.py``)."""
+SERIAL_INSTRUCTIONS = 1000
+"""A function of fewer CasADi instructions than this is mapped serially, not on :data:`THREADS` threads: starting
+the threads of every block costs more than they save (the Tsai PKM's tool pose, 262 instructions, and a ball bar's
+reading take 2-3 times as long on two threads as on one)."""
+COMPILED_SERIAL_INSTRUCTIONS = 4000
+"""... and so does a compiled function below this many, which costs about 8 times less per instruction: the Tsai
+PKM's forward and inverse steps (about 2,600) run as fast on one thread as on two, for 30 % less CPU; its sensitivity
+(6,114) gains from the second thread."""
+
+
+RETAINED_BYTES = 1 << 30
+"""Inside :func:`retained_memory`, blocks up to this size come from the heap and stay there when freed."""
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
+_GLIBC_DEFAULT = 128 * 1024  # both thresholds' defaults
+_retained = {"depth": 0}
+_retained_lock = threading.Lock()
+
+
+def _glibc() -> object | None:
+    """The C library when it is glibc and the environment leaves its allocator alone (no ``MALLOC_*_THRESHOLD_``), else None."""
+    if any(name in os.environ for name in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")):
+        return None
+    try:
+        if not (os.confstr("CS_GNU_LIBC_VERSION") or "").startswith("glibc"):
+            return None
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+    except (AttributeError, OSError, ValueError):  # no confstr (Windows), no such name (macOS, musl)
+        return None
+    return libc if hasattr(libc, "mallopt") and hasattr(libc, "malloc_trim") else None
+
+
+@contextmanager
+def retained_memory() -> Iterator[None]:
+    """Large temporaries reuse freed memory instead of fresh pages from the kernel, for the duration of a computation.
+
+    glibc serves every block above its mmap threshold (at most 32 MB) with new pages and hands
+    them back on ``free``, so each of a 10^5-pose batch's 40-250 MB temporaries (Jacobian stacks,
+    inverses, the sensitivity blocks) is faulted in page by page again: about 0.25 ms per MB
+    here, much more for memory the process never touched (``benchmarks/README.md``, Scale). Inside
+    this context the mmap and trim thresholds are :data:`RETAINED_BYTES`, so freed blocks stay in
+    the heap for the next batch; on leaving the outermost one, the free memory is returned to the
+    kernel (``malloc_trim``) and both thresholds go back to glibc's 128 KiB. Elsewhere than glibc, or
+    with ``MALLOC_MMAP_THRESHOLD_`` / ``MALLOC_TRIM_THRESHOLD_`` set, it does nothing.
+    """
+    libc = _glibc()
+    if libc is None:
+        yield
+        return
+    with _retained_lock:
+        _retained["depth"] += 1
+        if _retained["depth"] == 1:
+            libc.mallopt(_M_MMAP_THRESHOLD, RETAINED_BYTES)
+            libc.mallopt(_M_TRIM_THRESHOLD, RETAINED_BYTES)
+    try:
+        yield
+    finally:
+        with _retained_lock:
+            _retained["depth"] -= 1
+            if _retained["depth"] == 0:
+                libc.mallopt(_M_MMAP_THRESHOLD, _GLIBC_DEFAULT)
+                libc.mallopt(_M_TRIM_THRESHOLD, _GLIBC_DEFAULT)
+                libc.malloc_trim(0)
 
 
 def block_sizes(count: int, chunk: int = CHUNK) -> list[tuple[int, int, int]]:
@@ -46,8 +113,8 @@ class BatchFunction:
     A mapped function reads and writes column-major blocks ``rows x (count * cols)``, which are
     the C-ordered arrays ``(count * cols, rows)``: numpy arrays are handed over without
     conversion through CasADi matrices. A batch is evaluated in blocks (:func:`block_sizes`) of
-    :data:`CHUNK` points, :data:`COMPILED_CHUNK` once compiled; the mapped function of each block
-    size is built once.
+    :data:`CHUNK` points, :data:`COMPILED_CHUNK` once compiled, each on :data:`THREADS` threads or, for a
+    cheap function, serially (:attr:`threads`); the mapped function of each block size is built once.
 
     Args:
         function: a function whose outputs are dense.
@@ -64,20 +131,33 @@ class BatchFunction:
         self.cache_dir = cache_dir
         self._mapped: dict[int, tuple[ca.Function, object, object]] = {}
         self.chunk = CHUNK
+        try:
+            self.instructions: int | None = function.n_instructions()
+        except RuntimeError:  # a compiled (external) function does not say
+            self.instructions = None
+        self.compiled = False  # by _compile
 
     def _compile(self) -> None:
         """Replace the function by its compiled code, once (:attr:`jit_points`)."""
         self.jit_points = None
         try:
-            self.function = compile_function(self.function, self.cache_dir)
+            self.function = compile_function(common_subexpressions(self.function), self.cache_dir)
         except (CompilerError, OSError):  # no compiler, or no writable cache: the VM gives the same numbers
             return
         self._mapped = {}
         self.chunk = COMPILED_CHUNK
+        self.compiled = True
+
+    @property
+    def threads(self) -> int:
+        """The threads a block is evaluated on: 1 for a function too cheap to gain from more (:data:`SERIAL_INSTRUCTIONS`)."""
+        if self.instructions is None:
+            return THREADS
+        return 1 if self.instructions < (COMPILED_SERIAL_INSTRUCTIONS if self.compiled else SERIAL_INSTRUCTIONS) else THREADS
 
     def _block(self, size: int) -> tuple[object, object]:
         if size not in self._mapped:
-            mapped = self.function.map(size, "thread", THREADS)
+            mapped = self.function.map(size, "thread", THREADS) if self.threads > 1 else self.function.map(size, "serial")
             self._mapped[size] = (mapped, *mapped.buffer())
         return self._mapped[size][1:]
 
@@ -128,7 +208,18 @@ class BatchFunction:
 def dense_function(name: str, inputs: list, outputs: list, input_names: list[str], output_names: list[str]) -> ca.Function:
     """A CasADi function with dense outputs, as :class:`BatchFunction` needs.
 
-    Common subexpressions are eliminated (``cse``): about 15 % fewer VM instructions for the
-    sensitivity of the Tsai PKM.
+    Built without eliminating common subexpressions: that costs more to build (0.07 s instead of
+    0.02 s for the Tsai PKM's four kinematics functions) than it saves on the virtual machine's
+    small batches, for the same numbers; what is compiled is eliminated first
+    (:func:`common_subexpressions`).
     """
-    return ca.Function(name, inputs, [ca.densify(o) for o in outputs], input_names, output_names, {"cse": True})
+    return ca.Function(name, inputs, [ca.densify(o) for o in outputs], input_names, output_names)
+
+
+def common_subexpressions(function: ca.Function) -> ca.Function:
+    """``function`` with its common subexpressions eliminated (``cse``), for compiling: about 15 % fewer operations for the
+    Tsai PKM's sensitivity, the same numbers. A function other than an SX one is returned as it is."""
+    if not function.is_a("SXFunction"):
+        return function
+    inputs = [function.sx_in(i) for i in range(function.n_in())]
+    return ca.Function(function.name(), inputs, function.call(inputs), function.name_in(), function.name_out(), {"cse": True})

@@ -32,7 +32,7 @@ import casadi as ca
 import numpy as np
 
 from kincal.errors import ConvergenceError, OutsideWorkspaceError, PoseError, SingularPoseError
-from kincal.model.batch import JIT_POINTS, BatchFunction, dense_function
+from kincal.model.batch import JIT_POINTS, BatchFunction, common_subexpressions, dense_function
 from kincal.model.compiled import compile_function
 from kincal.model.machine import Machine
 from kincal.model.mobility import check_mobility, closure_rows_function
@@ -43,6 +43,8 @@ PATH_STRIDE = 16
 """:meth:`Kinematics.solve_trajectory`: one pose in this many is solved from the home."""
 PATH_REACH = 5e-3
 """... and a pose this close to it (m of position, rad of rotation) from its solution."""
+SCREEN_STRIDE = 16
+"""The conditioning screen inverts one Jacobian in this many and bounds the others' inverses from it (:meth:`Kinematics._check_conditioning`)."""
 
 
 @dataclass(frozen=True)
@@ -178,7 +180,7 @@ class Kinematics:
     def _function(self, name: str, inputs: list[ca.SX], outputs: list[ca.SX], input_names: list[str], output_names: list[str]) -> ca.Function:
         """A CasADi function with dense outputs (for the buffer interface), compiled when ``jit``."""
         function = dense_function(f"{self._tag}_{name}", inputs, outputs, input_names, output_names)
-        return compile_function(function, self.cache_dir) if self.jit is True else function
+        return compile_function(common_subexpressions(function), self.cache_dir) if self.jit is True else function
 
     @cached_property
     def tool_function(self) -> ca.Function:
@@ -382,7 +384,8 @@ class Kinematics:
         :data:`PATH_REACH` (m of position, rad of rotation) of ``a`` and ``b`` from their
         configurations interpolated: with ``t = (i - a) / S``, the parabola
         ``(t-1)(t-2)/2 q_a - t(t-2) q_b + t(t-1)/2 q_c`` when ``c`` is that close too, else the
-        line ``(1-t) q_a + t q_b`` (``q_a`` alone past the last anchor); the others from the home again. Newton converges quadratically, so from a start that close
+        line ``(1-t) q_a + t q_b`` (``q_a`` alone past the last anchor); the others from the home again (the anchors are not solved
+        twice). Newton converges quadratically, so from a start that close
         it needs 1-2 steps instead of the 4-5 from the home, to the same 1e-14 solution on the
         same branch; a trajectory too coarse to have such neighbours is solved from the home
         only. Should either solve fail, all of it is solved again from the home, for
@@ -418,7 +421,11 @@ class Kinematics:
             guess[near] = np.where(
                 quadratic, (t - 1.0) * (t - 2.0) / 2.0 * first - t * (t - 2.0) * second + t * (t - 1.0) / 2.0 * third, (1.0 - t) * first + t * second,
             )
-            return self.solve_inverse(poses, e, guess=guess)
+            rest = index % PATH_STRIDE != 0  # the anchors are solved (and checked) already
+            q = np.empty((count, self.n_q))
+            q[::PATH_STRIDE] = anchors
+            q[rest] = self.solve_inverse(poses[rest], e, guess=guess[rest])
+            return q
         except PoseError:
             return self.solve_inverse(poses, e)
 
@@ -524,29 +531,40 @@ class Kinematics:
         """
         count = len(q)
         active = np.arange(count)
-        jacobian: np.ndarray | None = None
+        stored: np.ndarray | None = None  # the Jacobians at the solutions, transposed (N, len(unknowns), m)
         last_step = np.full(count, np.inf)
         for _ in range(max_iterations + 1):
             residual, derivative = step(q, active)
+            every = len(active) == count
             size = np.max(np.abs(residual[:, :, 0]), axis=1) if residual.shape[1] else np.zeros(len(active))
-            scale = 1.0 + np.max(np.abs(q[active]), axis=1)
+            scale = 1.0 + np.max(np.abs(q if every else q[active]), axis=1)
             at_round_off = (last_step[active] <= 1e-14 * scale) & (size <= 1e-9 * scale)
             done = (size <= tolerance) | at_round_off
-            if keep_jacobian:  # each pose's Jacobian at its solution, stored once
-                if jacobian is None:
-                    jacobian = np.zeros((count, *derivative.shape[1:]))
-                jacobian[active[done]] = derivative[done]
+            # Copies go through the transpose: a batch's J is the transposed view of C-ordered blocks,
+            # so that each pose's J is one contiguous block to copy, not a strided gather.
             if done.all():
-                return jacobian
+                if not keep_jacobian:
+                    return None
+                if stored is None:  # every pose converged at once: its Jacobians as they came
+                    return derivative
+                stored[active] = np.swapaxes(derivative, 1, 2)
+                return np.swapaxes(stored, 1, 2)
+            pending = None
             if done.any():  # else no copies
-                active, residual, derivative = active[~done], residual[~done], derivative[~done]
-            if derivative.shape[1] == derivative.shape[2]:
-                try:
-                    delta = np.linalg.solve(derivative, -residual)[:, :, 0]
-                except np.linalg.LinAlgError:
-                    delta = (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
-            else:
-                delta = (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
+                if keep_jacobian:  # each pose's Jacobian at its solution, stored once
+                    if stored is None and every:  # this batch's Jacobians become the store; the others' rows are overwritten later
+                        stored = np.swapaxes(derivative, 1, 2)
+                    else:
+                        if stored is None:
+                            stored = np.empty((count, derivative.shape[2], derivative.shape[1]))
+                        stored[active[done]] = np.swapaxes(derivative, 1, 2)[done]
+                if 4 * np.count_nonzero(done) >= len(done):
+                    active, residual, derivative = active[~done], residual[~done], _take(derivative, ~done)
+                else:  # few converged: solving theirs too costs less than copying the others' Jacobians
+                    pending = ~done
+            delta = _newton_step(derivative, residual, pending)
+            if pending is not None:
+                active = active[pending]
             largest = np.max(np.abs(delta), axis=1, keepdims=True)
             delta *= np.minimum(1.0, 0.5 / np.maximum(largest, 1e-300))  # at most 0.5 (m or rad) per step
             if len(active) == count and len(unknowns) == q.shape[1]:
@@ -562,22 +580,23 @@ class Kinematics:
     def _check_conditioning(self, jacobian: np.ndarray, shown: np.ndarray, what: str) -> None:
         """Raise for the first pose whose Jacobian's condition number ``σ_max / σ_min`` exceeds the machine's threshold.
 
-        A square Jacobian is screened first by ``|J|_F |J^-1|_F`` (an LU inverse, about 2.5 times
-        cheaper than an SVD), which is at least ``σ_max / σ_min``: only the poses it does not
-        clear get their singular values.
+        A square Jacobian ``J`` is screened first by an upper bound of ``|J|_F |J^-1|_F``, which is
+        at least ``σ_max / σ_min``: only the poses it does not clear get their singular values.
+        One pose in :data:`SCREEN_STRIDE` (the references ``r``) gets an LU inverse ``X_r``; pose ``i``
+        after it, ``E = J_i - J_r``, with ``|X_r|_F |E|_F < 1/2`` has ``J_i^-1 = (I + X_r E)^-1 X_r`` and so
+
+            |J_i^-1|_F <= |X_r|_F / (1 - |X_r|_F |E|_F)
+
+        (a Neumann series): along a trajectory, the poses between two references cost a difference
+        instead of an inverse. A pose too far from its reference gets its own inverse.
         """
         if jacobian.size == 0:
             return
         threshold = self.machine.singularity_condition
         suspects = np.arange(len(jacobian))
         if jacobian.shape[1] == jacobian.shape[2]:
-            try:
-                inverse = np.linalg.inv(jacobian)
-            except np.linalg.LinAlgError:
-                inverse = None
-            if inverse is not None:
-                bound = np.sqrt(np.einsum("nij,nij->n", jacobian, jacobian) * np.einsum("nij,nij->n", inverse, inverse))  # |J|_F |J^-1|_F
-                suspects = np.flatnonzero(~(bound <= threshold))  # NaN is a suspect
+            bound = _inverse_bound(jacobian)
+            suspects = np.flatnonzero(~(bound <= threshold))  # NaN is a suspect
         if not suspects.size:
             return
         singular = np.linalg.svd(jacobian[suspects], compute_uv=False)
@@ -599,6 +618,66 @@ class Kinematics:
             return
         rows = closure_rows_function(self.machine, self.frame_poses, self.q, self.e)
         self.mobility = check_mobility(self.machine, rows, self.actuated_index, self.passive_index)
+
+
+def _newton_step(derivative: np.ndarray, residual: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    """``-J^-1 r`` per pose (``J^+`` when not square or singular), (count, n); ``rows``: only those poses wanted (a mask).
+
+    With ``rows``, every pose's system is solved and the wanted ones kept (each pose's solve is its
+    own, so the same numbers); should one of the others be singular, the wanted ones are solved alone.
+    """
+    if derivative.shape[1] == derivative.shape[2]:
+        try:
+            delta = np.linalg.solve(derivative, -residual)[:, :, 0]
+            return delta if rows is None else delta[rows]
+        except np.linalg.LinAlgError:
+            if rows is not None:
+                return _newton_step(_take(derivative, rows), residual[rows])
+    elif rows is not None:
+        derivative, residual = derivative[rows], residual[rows]
+    return (np.linalg.pinv(derivative) @ -residual)[:, :, 0]
+
+
+def _take(matrices: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``matrices[rows]`` (an index or a mask), through the transpose: Newton's Jacobians are transposed views of C-ordered
+    blocks, so that each matrix is one contiguous block to copy, not a strided gather."""
+    return np.swapaxes(np.swapaxes(matrices, 1, 2)[rows], 1, 2)
+
+
+def _frobenius(matrices: np.ndarray) -> np.ndarray:
+    """``|A|_F`` of each matrix of a stack."""
+    return np.sqrt(np.einsum("...ij,...ij->...", matrices, matrices))
+
+
+def _inverse_bound(jacobian: np.ndarray) -> np.ndarray:
+    """``|J|_F`` times an upper bound of ``|J^-1|_F`` per pose (N,), NaN where none: :meth:`Kinematics._check_conditioning`."""
+    count, stride = len(jacobian), SCREEN_STRIDE
+    norm = _frobenius(jacobian)
+    inverse_norm = np.full(count, np.nan)
+    references = np.arange(0, count, stride)
+    try:
+        reference_norm = _frobenius(np.linalg.inv(_take(jacobian, references) if count > stride else jacobian))
+    except np.linalg.LinAlgError:
+        reference_norm = None
+    if reference_norm is not None and count > stride:
+        full = count - count % stride  # the poses of whole strides, then the rest after the last reference
+        gap = np.empty(count)
+        gap[:full] = _frobenius(jacobian[:full].reshape(-1, stride, *jacobian.shape[1:]) - jacobian[references[: full // stride], None]).reshape(-1)
+        gap[full:] = _frobenius(jacobian[full:] - jacobian[full]) if full < count else 0.0  # their reference is pose `full`
+        factor = np.repeat(reference_norm, stride)[:count]
+        product = factor * gap
+        near = product < 0.5
+        inverse_norm[near] = factor[near] / (1.0 - product[near])
+    elif reference_norm is not None:
+        inverse_norm = reference_norm
+    others = np.flatnonzero(~(inverse_norm >= 0.0))  # no bound yet (NaN): an inverse of their own
+    if others.size:
+        part = jacobian if others.size == count else _take(jacobian, others)
+        try:
+            inverse_norm[others] = _frobenius(np.linalg.inv(part))
+        except np.linalg.LinAlgError:
+            pass  # NaN: suspects
+    return norm * inverse_norm
 
 
 def _rows(errors: np.ndarray, rows: np.ndarray) -> np.ndarray:
