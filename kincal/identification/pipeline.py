@@ -408,14 +408,6 @@ def identify(
         ConfigError: more readings or grid nodes than the experiment's limits (:func:`check_limits`).
         PoseError, MeasurementFileError, IdentifiabilityError, SolverError: see each step.
     """
-    from kincal.model.batch import retained_memory
-
-    with retained_memory():  # the large batches' temporaries reuse freed memory
-        return _identify(experiment, measurement_files, kinematics, held_out)
-
-
-def _identify(experiment: Experiment, measurement_files: list | None, kinematics: Kinematics | None, held_out: HeldOut | None) -> Identification:
-    """The steps of :func:`identify`."""
     check_limits(experiment)
     stopwatch = Stopwatch()
     lap = stopwatch.lap

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import os
-import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import casadi as ca
@@ -36,62 +33,6 @@ COMPILED_SERIAL_INSTRUCTIONS = 4000
 """... and so does a compiled function below this many, which costs about 8 times less per instruction: the Tsai
 PKM's forward and inverse steps (about 2,600) run as fast on one thread as on two, for 30 % less CPU; its sensitivity
 (6,114) gains from the second thread."""
-
-
-RETAINED_BYTES = 1 << 30
-"""Inside :func:`retained_memory`, blocks up to this size come from the heap and stay there when freed."""
-_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
-_GLIBC_DEFAULT = 128 * 1024  # both thresholds' defaults
-_retained = {"depth": 0}
-_retained_lock = threading.Lock()
-
-
-def _glibc() -> object | None:
-    """The C library when it is glibc and the environment leaves its allocator alone (no ``MALLOC_*_THRESHOLD_``), else None."""
-    if any(name in os.environ for name in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")):
-        return None
-    try:
-        if not (os.confstr("CS_GNU_LIBC_VERSION") or "").startswith("glibc"):
-            return None
-        import ctypes
-
-        libc = ctypes.CDLL(None)
-    except (AttributeError, OSError, ValueError):  # no confstr (Windows), no such name (macOS, musl)
-        return None
-    return libc if hasattr(libc, "mallopt") and hasattr(libc, "malloc_trim") else None
-
-
-@contextmanager
-def retained_memory() -> Iterator[None]:
-    """Large temporaries reuse freed memory instead of fresh pages from the kernel, for the duration of a computation.
-
-    glibc serves every block above its mmap threshold (at most 32 MB) with new pages and hands
-    them back on ``free``, so each of a 10^5-pose batch's 40-250 MB temporaries (Jacobian stacks,
-    inverses, the sensitivity blocks) is faulted in page by page again: about 0.25 ms per MB
-    here, much more for memory the process never touched (``benchmarks/README.md``, Scale). Inside
-    this context the mmap and trim thresholds are :data:`RETAINED_BYTES`, so freed blocks stay in
-    the heap for the next batch; on leaving the outermost one, the free memory is returned to the
-    kernel (``malloc_trim``) and both thresholds go back to glibc's 128 KiB. Elsewhere than glibc, or
-    with ``MALLOC_MMAP_THRESHOLD_`` / ``MALLOC_TRIM_THRESHOLD_`` set, it does nothing.
-    """
-    libc = _glibc()
-    if libc is None:
-        yield
-        return
-    with _retained_lock:
-        _retained["depth"] += 1
-        if _retained["depth"] == 1:
-            libc.mallopt(_M_MMAP_THRESHOLD, RETAINED_BYTES)
-            libc.mallopt(_M_TRIM_THRESHOLD, RETAINED_BYTES)
-    try:
-        yield
-    finally:
-        with _retained_lock:
-            _retained["depth"] -= 1
-            if _retained["depth"] == 0:
-                libc.mallopt(_M_MMAP_THRESHOLD, _GLIBC_DEFAULT)
-                libc.mallopt(_M_TRIM_THRESHOLD, _GLIBC_DEFAULT)
-                libc.malloc_trim(0)
 
 
 def block_sizes(count: int, chunk: int = CHUNK) -> list[tuple[int, int, int]]:
