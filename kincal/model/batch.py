@@ -141,7 +141,7 @@ class BatchFunction:
                 buffer.set_res(index, memoryview(part))
             run()
             if size > points:
-                for (rows, cols), out, part in zip(shapes, outputs, results):
+                for (_, cols), out, part in zip(shapes, outputs, results):
                     out[start * cols : (start + points) * cols] = part[: points * cols]
         return [out.reshape(count, cols, rows).transpose(0, 2, 1) for out, (rows, cols) in zip(outputs, shapes)]
 
