@@ -578,7 +578,7 @@ def test_a_million_samples_are_refused_before_any_work_with_the_estimate(tmp_pat
     from kincal.identification.pipeline import identify
 
     path = edited_paper(tmp_path, ("samples: 51}", "samples: 1000000}"))  # each of the three circles
-    pattern = (r"experiment.yaml: 3,000,000 readings \(3,000,000 samples\), 43 parameters, a 252-node EIJ grid: about 15.3 GB of memory and 10 min; "
+    pattern = (r"experiment.yaml: 3,000,000 readings \(3,000,000 samples\), 43 parameters, a 252-node EIJ grid: about 15.3 GB of memory and 6 min; "
                r"that is more than the ceiling of 500,000 readings: measure fewer samples, or allow it with 'limits: \{readings: 3000000\}' "
                r"in the experiment or --max-readings 3000000$")
     raises(ConfigError, pattern, identify, load_experiment(path))
@@ -639,7 +639,7 @@ def test_a_large_estimate_is_printed_before_the_work(capsys, monkeypatch, small_
     status, out, err = cli(capsys, "run", small_paper)
     assert status == 0
     note = err.splitlines()[0]
-    assert re.fullmatch(r"kincal: note: 36 readings \(36 samples\), 43 parameters: about 150 MB of memory and 0.0072 s \(an estimate; docs/limits.md\)", note), note
+    assert re.fullmatch(r"kincal: note: 36 readings \(36 samples\), 43 parameters: about 150 MB of memory and 0.0043 s \(an estimate; docs/limits.md\)", note), note
 
 
 def test_the_work_estimate_follows_its_documented_model(small_paper):
@@ -649,9 +649,9 @@ def test_the_work_estimate_follows_its_documented_model(small_paper):
     exact = estimate_work(load_experiment(small_paper))
     assert (exact.samples, exact.readings, exact.parameters, exact.grid_nodes) == (36, 36, 43, 0)
     assert exact.memory == pytest.approx(0.15e9 + 4e3 * 36 + 24 * 36 * 43)
-    assert exact.seconds == pytest.approx(0.2e-3 * 36)
+    assert exact.seconds == pytest.approx(0.12e-3 * 36)
     grid = estimate_work(load_experiment(PAPER))
-    assert grid.grid_nodes == 252 and grid.seconds == pytest.approx(0.2e-3 * 153 + 0.4e-3 * 252)
+    assert grid.grid_nodes == 252 and grid.seconds == pytest.approx(0.12e-3 * 153 + 0.4e-3 * 252)
 
 
 # ----------------------------------------------------------------------------------- plausible values

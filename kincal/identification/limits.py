@@ -6,7 +6,7 @@ and their interpolation per node. Measured on the bundled machines (``benchmarks
 ``docs/limits.md``), that is about
 
     memory ≈ 0.15 GB + 4 kB · samples + 40 kB · grid nodes + 24 B · readings · parameters
-    time   ≈ (0.2 ms · samples + 0.4 ms · grid nodes) · (1 + K)      (K-fold cross-validation)
+    time   ≈ (0.12 ms · samples + 0.4 ms · grid nodes) · (1 + K)     (K-fold cross-validation)
 
 on one core; an estimate to within a factor of about 3 (more for a very large machine). An
 identification past :data:`MAX_READINGS` readings or :data:`MAX_GRID_NODES` nodes is refused
@@ -39,7 +39,7 @@ BASE_MEMORY = 0.15e9
 MEMORY_PER_SAMPLE = 4e3
 MEMORY_PER_NODE = 40e3
 MEMORY_PER_COEFFICIENT = 24.0
-SECONDS_PER_SAMPLE = 0.2e-3
+SECONDS_PER_SAMPLE = 0.12e-3
 SECONDS_PER_NODE = 0.4e-3
 
 
