@@ -14,7 +14,7 @@ a. ``ident``: :func:`kincal.identification.pipeline.identify` of the paper's exp
    the files already read); the memory the whole process's.
 b. ``calibrate``: ``kincal calibrate machines/arm6r/arm6r.urdf CSV --tip tool0 --noise 0.015mm``
    as a whole process (interpreter, imports, reading the CSV, the fit, no ``--out``) on a CSV of
-   N simulated postures (``tests/test_serial_calibration.py``'s simulation: random postures within
+   N simulated postures (``benchmarks/simulated_arm.py``, as ``tests/test_serial_calibration.py``: random postures within
    the joint limits, 0.1-1 mm / 0.1-1 mrad on every joint origin component and offset, a tracker
    2.7 m away turned by 2 rad, a target 0.13 m off the flange, 15 µm noise per coordinate).
    N postures are 3 N readings: within today's ceiling of 500,000 readings, past the 100,000 of
@@ -40,8 +40,6 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = REPO / "machines" / "tsai_pkm" / "paper_experiment.yaml"
-ARM = REPO / "machines" / "arm6r" / "arm6r.urdf"
-NOISE = 15e-6
 
 IDENT_CHILD = """
 import dataclasses, json, sys, time
@@ -72,33 +70,17 @@ sys.exit(main(sys.argv[1:]))
 
 SIMULATE_CHILD = """
 import sys
-import numpy as np
-from scipy.spatial.transform import Rotation
+sys.path.insert(0, sys.argv[3])
+from simulated_arm import ARM, TIP, random_configurations, realistic_errors, tracker_positions, write_postures
 from kincal.model.kinematics import Kinematics
 from kincal.serial.calibration import load_serial
-count, path, urdf = int(sys.argv[1]), sys.argv[2], sys.argv[3]
-machine = load_serial(urdf, "tool0")
-kinematics = Kinematics(machine)
-rng = np.random.default_rng(1)
-e = np.zeros(len(machine.parameters))
-for term in machine.error_terms:
-    if machine.joint(term.joint).type != "fixed":
-        e[term.parameter] = rng.uniform(0.1, 1.0) * rng.choice([-1.0, 1.0]) * 1e-3
-def transform(d):
-    out = np.eye(4)
-    out[:3, :3] = Rotation.from_euler("XYZ", d[3:6]).as_matrix()
-    out[:3, 3] = d[:3]
-    return out
-instrument = transform(np.array([2.5, -1.0, 0.4, 0.3, -0.2, 2.0]))
-target = np.eye(4)
-target[:3, 3] = [0.02, -0.03, 0.12]
-limits = np.array([machine.joint(n).limits or (-np.pi, np.pi) for n in machine.actuated])
-q = limits[:, 0] + (limits[:, 1] - limits[:, 0]) * np.random.default_rng(count).random((count, len(limits)))
-positions = (instrument @ kinematics.tool_pose(q, e) @ target)[:, :3, 3] + NOISE * np.random.default_rng(count + 1000).standard_normal((count, 3))
-with open(path, "w") as out:
-    out.write("# simulated arm6r postures (benchmarks/bench_scale.py)\\n" + ",".join([*machine.actuated, "x", "y", "z"]) + "\\n")
-    np.savetxt(out, np.hstack([q, positions]), delimiter=",", fmt="%.17g")
-""".replace("NOISE", repr(NOISE))
+count, path = int(sys.argv[1]), sys.argv[2]
+machine = load_serial(ARM, TIP)
+q = random_configurations(machine, count, count)
+positions = tracker_positions(Kinematics(machine), q, realistic_errors(machine), noise_seed=count + 1000)
+write_postures(path, machine.actuated, q, positions, "simulated arm6r postures (benchmarks/bench_scale.py)")
+"""
+"""Writes the CSV of ``count`` postures of ``benchmarks/simulated_arm.py``'s arm: argv ``count path benchmarks-folder``."""
 
 
 def run_measured(code_tree: Path, argv: list[str], cold: bool = False) -> tuple[dict, float, float, float]:
@@ -127,7 +109,7 @@ def csv_of(count: int, data: Path) -> Path:
     """The simulated arm6r CSV of ``count`` postures (made once, in a child process of this tree)."""
     path = data / f"arm6r_{count}.csv"
     if not path.exists():
-        run_measured(REPO, ["-c", SIMULATE_CHILD, str(count), str(path), str(ARM)])
+        run_measured(REPO, ["-c", SIMULATE_CHILD, str(count), str(path), str(REPO / "benchmarks")])
     return path
 
 
