@@ -90,9 +90,12 @@ def _block(text: str) -> list[str]:
 
 
 def members(cls: type) -> list[str]:
-    """The public methods and properties a class defines (not inherited from ``object`` or a dataclass)."""
+    """The public methods and properties a class defines, then those it inherits from kincal's classes (not ``object``'s)."""
+    own = dict(cls.__dict__)
+    inherited = {name: value for base in cls.__mro__[1:] if base.__module__.startswith("kincal.")
+                 for name, value in base.__dict__.items() if name not in own}
     lines = []
-    for name, value in cls.__dict__.items():
+    for name, value in {**own, **inherited}.items():
         if name.startswith("_"):
             continue
         if isinstance(value, property):

@@ -67,3 +67,26 @@ def condition_number(jacobian: np.ndarray) -> float:
     """``s_1 / s_L`` of a matrix (infinite when rank deficient)."""
     s = np.linalg.svd(triangle(jacobian), compute_uv=False)
     return float(s[0] / s[-1]) if s.size and s[-1] > 0 else float("inf")
+
+
+class ScaledJacobianFigures:
+    """The figures of merit of a result's ``scaled_jacobian`` (``W M_kept diag(tol_kept)``), for a class that defines it.
+
+    Shared by the identification and the plan: the singular values, their ratio and the
+    observability indices of the same matrix.
+    """
+
+    @property
+    def singular_values(self) -> np.ndarray:
+        """Singular values of ``scaled_jacobian``, largest first."""
+        return np.linalg.svd(self.scaled_jacobian, compute_uv=False)
+
+    @property
+    def condition_number(self) -> float:
+        """Condition number of ``scaled_jacobian`` (:func:`condition_number`)."""
+        return condition_number(self.scaled_jacobian)
+
+    @property
+    def observability(self) -> dict[str, float]:
+        """Observability indices O1 to O5 of ``scaled_jacobian`` (:func:`observability_indices`)."""
+        return observability_indices(self.scaled_jacobian)

@@ -33,7 +33,7 @@ from kincal.identification.fit import fit
 from kincal.identification.least_squares import Estimate
 from kincal.identification.limits import check_limits
 from kincal.identification.measurement_model import MeasurementModel, SetupModel
-from kincal.identification.observability import condition_number, observability_indices
+from kincal.identification.observability import ScaledJacobianFigures
 from kincal.identification.options import PARAMETER_SET_LABELS, FitOptions
 from kincal.identification.pruning import PruningResult
 from kincal.identification.stopwatch import Stopwatch
@@ -103,7 +103,7 @@ class HeldOut:
 
 
 @dataclass
-class Identification:
+class Identification(ScaledJacobianFigures):
     """Everything the pipeline found.
 
     Attributes:
@@ -187,16 +187,6 @@ class Identification:
         e = np.zeros(self.matrix.shape[1])
         e[self.before_kept] = self.before.values
         return e
-
-    @property
-    def condition_number(self) -> float:
-        """Condition number of the weighted, tolerance-scaled Jacobian of the kept parameters."""
-        return condition_number(self.scaled_jacobian)
-
-    @property
-    def observability(self) -> dict[str, float]:
-        """Observability indices O1 to O5 of the weighted, tolerance-scaled kept Jacobian."""
-        return observability_indices(self.scaled_jacobian)
 
     @property
     def scaled_jacobian(self) -> np.ndarray:

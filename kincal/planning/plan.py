@@ -45,7 +45,7 @@ from kincal.identification.experiment import Experiment
 from kincal.identification.fit import _prune, candidate_columns
 from kincal.identification.least_squares import _covariance
 from kincal.identification.measurement_model import MeasurementModel
-from kincal.identification.observability import condition_number, observability_indices
+from kincal.identification.observability import ScaledJacobianFigures
 from kincal.identification.options import FitOptions
 from kincal.identification.pipeline import build_setups, eij_source, noise_of, pruning_hints, register
 from kincal.identification.pruning import PruningResult
@@ -62,7 +62,7 @@ NO_READINGS = (
 
 
 @dataclass
-class Plan:
+class Plan(ScaledJacobianFigures):
     """The predicted precision of an experiment's set-ups (see the module docstring).
 
     Attributes:
@@ -127,20 +127,6 @@ class Plan:
         kept = self.pruning.kept
         return self.matrix[:, kept] / self.sigma[:, None] * self.tolerances[kept]
 
-    @property
-    def singular_values(self) -> np.ndarray:
-        """Singular values of :attr:`scaled_jacobian`, largest first."""
-        return np.linalg.svd(self.scaled_jacobian, compute_uv=False)
-
-    @property
-    def condition_number(self) -> float:
-        """Condition number of :attr:`scaled_jacobian`."""
-        return condition_number(self.scaled_jacobian)
-
-    @property
-    def observability(self) -> dict[str, float]:
-        """Observability indices O1 to O5 of :attr:`scaled_jacobian`."""
-        return observability_indices(self.scaled_jacobian)
 
 
 def plan(experiment: Experiment, kinematics: Kinematics | None = None) -> Plan:
