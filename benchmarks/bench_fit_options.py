@@ -1,6 +1,6 @@
 """Every fitting option on the TIAGo motion-capture data: training, K-fold and leave-one-out held-out RMS, time.
 
-    python benchmarks/bench_fit_options.py            # 5-fold and leave-one-out (about 6 minutes: select cv refits 30 times a fold)
+    python benchmarks/bench_fit_options.py            # 5-fold and leave-one-out (about 2 minutes: select cv refits 30 times a fold)
     python benchmarks/bench_fit_options.py --folds 5  # 5-fold only
 
 All options are cross-validated on the same folds (seed 0) of the 37 postures; the figures are
