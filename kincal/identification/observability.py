@@ -15,6 +15,8 @@ Larger is better for all five.
 The identification matrices are tall (readings x parameters, 10^5 x 40 and more): a
 Householder QR first (:func:`triangle`) keeps their singular values, right singular vectors and
 least-squares solutions (:func:`tall_lstsq`) and leaves a parameters x parameters problem.
+:class:`ScaledJacobianFigures` gives a result that has that matrix (the identification, the
+plan) its singular values, condition number and indices.
 """
 
 from __future__ import annotations
