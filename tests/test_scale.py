@@ -142,6 +142,19 @@ def _exponentials(x: np.ndarray, t: np.ndarray) -> np.ndarray:
     return x[0] * np.exp(-x[1] * t) + x[2] * np.exp(-x[3] * t)
 
 
+def assert_same_optimum(x: np.ndarray, reference: np.ndarray, weighted_jacobian: np.ndarray) -> None:
+    """Two solvers' optima agree to 1e-5 of the noise: ``|J_w (x - x_ref)| <= 1e-5``, ``J_w`` the Jacobian over the datasheet noise.
+
+    Each solver stops where its next step would lower the weighted cost by at most ``FTOL`` of it
+    (1e-14 here, scipy's ftol 1e-15), i.e. ``|J_w δ| <= 1e-7 |f|`` (``|f| ≈ 20``, 400 readings of unit
+    weighted noise): about 2e-6 in the metric of the readings' noise, in which ``|J_w Δx| = 1`` is a
+    one-sigma change of the fit. A comparison of the values at rtol=1e-9 depended on the BLAS's
+    rounding (1.28e-9 on one machine); this bound holds with a margin of 5 and still fails on any
+    real difference of the solutions (a 1e-4 sigma shift).
+    """
+    np.testing.assert_array_less(np.linalg.norm(weighted_jacobian @ (x - reference)), 1e-5)
+
+
 @pytest.mark.parametrize("start, noise", [((1.9, 0.52, 0.31, 3.1), 1e-3), ((1.0, 2.0, 2.0, 0.1), 1e-3), ((1.9, 0.52, 0.31, 3.1), 0.0)])
 def test_gauss_newton_refinement_reaches_scipys_trust_region_solution(start, noise):
     """Two exponentials, from near the solution (Gauss-Newton alone) and far (the trust region takes over): scipy's optimum and covariance."""
@@ -166,8 +179,8 @@ def test_gauss_newton_refinement_reaches_scipys_trust_region_solution(start, noi
     estimate = refine_nonlinear(residual_and_jacobian, np.array(start), np.ones(4), sigma, 100)
     reference = least_squares(lambda x: (_exponentials(x, t) - observed) / sigma, np.array(start), jac=lambda x: jacobian(x) / sigma[:, None],
                               method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    np.testing.assert_allclose(estimate.values, reference.x, rtol=1e-9, atol=1e-12)
     weighted = jacobian(reference.x) / sigma[:, None]
+    assert_same_optimum(estimate.values, reference.x, weighted)
     variance = float(reference.fun @ reference.fun) / (t.size - 4)
     if noise:  # noise-free, the residual (and so the covariance) is round-off; the values are the truth
         np.testing.assert_allclose(estimate.covariance, variance * np.linalg.inv(weighted.T @ weighted), rtol=1e-6, atol=0)
@@ -177,7 +190,7 @@ def test_gauss_newton_refinement_reaches_scipys_trust_region_solution(start, noi
     evaluated.clear()  # a first (chord) step with a Jacobian 1 % off: the same optimum, and no Jacobian asked for at the start
     chord = refine_nonlinear(residual_and_jacobian, np.array(start), np.ones(4), sigma, 100, approximate=1.01 * jacobian(np.array(start)),
                              residual=lambda x: observed - _exponentials(x, t))
-    np.testing.assert_allclose(chord.values, reference.x, rtol=1e-9, atol=1e-12)
+    assert_same_optimum(chord.values, reference.x, weighted)
     assert not any(np.array_equal(x, start) for x in evaluated)
 
 
@@ -209,9 +222,10 @@ def test_a_failed_chord_step_goes_on_with_gauss_newton_not_the_trust_region(monk
     exact = refine_nonlinear(residual_and_jacobian, start, np.ones(4), sigma, 100)
     wrong = jacobian(start) * np.array([1.0, -1.0, 1.0, -1.0])  # the decays' columns with the wrong sign: the chord step climbs
     chord = refine_nonlinear(residual_and_jacobian, start, np.ones(4), sigma, 100, approximate=wrong)
-    np.testing.assert_allclose(chord.values, exact.values, rtol=1e-9)
+    weighted = jacobian(exact.values) / sigma[:, None]
+    assert_same_optimum(chord.values, exact.values, weighted)
     again = refine_nonlinear(residual_and_jacobian, exact.values + 1e-13 * np.abs(exact.values), np.ones(4), sigma, 100)
-    np.testing.assert_allclose(again.values, exact.values, rtol=1e-9)
+    assert_same_optimum(again.values, exact.values, weighted)
 
 
 def test_trajectory_inverse_kinematics_equals_the_solve_from_home(tsai):
