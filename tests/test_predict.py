@@ -75,8 +75,11 @@ def test_sigma_is_the_propagation_of_the_covariance_by_central_differences_and_m
         step[j] = 1e-6 * result.model.parameters[j].tolerance
         columns.append((model.readings(values + step) - model.readings(values - step)) / (2 * step[j]))
     jacobian = np.array(columns).T.reshape(len(q), 3, len(kept))
+    # a step of 1e-6 tolerance on readings of about 1 m: the differences' rounding is about 2e-16 m / (1e-6 tol) of each
+    # column, some 2e-6 of it relative, so the covariance's small entries can be off by 1e-5 of its largest (1e-6 failed on
+    # a rounding-level change of the fit): 2e-5 of the largest entry, still 100 times below a wrong column's effect
     np.testing.assert_allclose(prediction.covariance, jacobian @ covariance @ np.swapaxes(jacobian, 1, 2), rtol=1e-5,
-                               atol=1e-6 * np.max(prediction.covariance))
+                               atol=2e-5 * np.max(prediction.covariance))
     draws = np.random.default_rng(7).multivariate_normal(values[kept], covariance, size=2000)
     spread = []
     for draw in draws:
