@@ -74,7 +74,7 @@ def test_arrays_and_urdf_text_give_the_file_calibration(data, from_files):
     calibration = kincal.calibrate(ARM.read_text(), q, xyz, tip="tool0", options=TRACKER, validate=(held_q, held_xyz))
     same(calibration, from_files)
     assert calibration.residuals == from_files.residuals
-    assert calibration.residuals["validation"]["after"]["rms"] < 1.5 * 15e-6 * np.sqrt(3)  # the held-out postures at the noise floor
+    assert calibration.residuals["validation"][0]["after"]["rms"] < 1.5 * 15e-6 * np.sqrt(3)  # the held-out postures at the noise floor
     # a mapping name -> column, in another order
     shuffled = {name: q[:, i] for i, name in reversed(list(enumerate(machine.actuated)))}
     same(kincal.calibrate(ARM, shuffled, xyz, tip="tool0", options=TRACKER, validate=(held_q, held_xyz)), from_files)

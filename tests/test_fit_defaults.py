@@ -171,10 +171,10 @@ def test_with_plenty_of_postures_the_default_is_the_plain_full_fit(arm, tmp_path
                        held=held, name="plain")
     assert "at least 5 each" in default.identification.choice.rule
     assert default.identification.validation.after["rms"] == pytest.approx(plain.identification.validation.after["rms"], rel=0.01)
-    # the predicted sigma of the held-out readings is honest: model error² + noise² is what the held-out residual shows
+    # the predicted sigma of the held-out readings' errors is honest: the parameters' part and the noise are what they show
     validation = default.identification.validation
-    predicted = np.mean(validation.prediction_sigma**2) + 3 * (15e-6) ** 2
-    assert np.mean(validation.distances_after**2) == pytest.approx(predicted, rel=0.3)
+    assert np.mean(validation.distances_after**2) == pytest.approx(np.mean(validation.prediction_sigma**2), rel=0.3)
+    assert 0.58 <= validation.coverage <= 0.78  # 180 coordinates: 0.68 +- 3 sigma of a binomial proportion
 
 
 # ----------------------------------------------------------------------------- the data do not fit

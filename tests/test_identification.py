@@ -147,7 +147,7 @@ def test_results_document_follows_the_schema(paper, tmp_path):
     write_results(tmp_path / "results.json", paper)
     document = json.loads((tmp_path / "results.json").read_text())
     assert document == json.loads(json.dumps(results_document(paper, "run")))
-    assert document["schema"] == "kincal-results" and document["schema_version"] == 2 and document["command"] == "run"
+    assert document["schema"] == "kincal-results" and document["schema_version"] == 3 and document["command"] == "run"
     assert document["measurement_count"] == 153 and document["sample_count"] == 153
     assert [s["label"] for s in document["setups"]] == ["bb/A", "bb/B", "bb/C"] and sum(s["samples"] for s in document["setups"]) == 153
     assert len(document["samples"]) == 153 and not any(s["rejected"] for s in document["samples"])

@@ -63,12 +63,12 @@ def test_identify_measured_ballbar_files_with_huber_validation_and_report(measur
     )
     assert status == 0
     document = json.loads((out / "results.json").read_text())
-    assert document["schema_version"] == 2 and document["command"] == "identify" and not document["simulated"]
+    assert document["schema_version"] == 3 and document["command"] == "identify" and not document["simulated"]
     assert document["fit"]["loss"] == "huber" and document["fit"]["robust_scale"] == pytest.approx(1.0, rel=0.3)
     rejected = [(s["setup"], s["sample"]) for s in document["samples"] if s["rejected"]]
     assert ("bb/B", 20) in rejected and len(rejected) <= 3  # the outlier, and at most a couple of 3-sigma tails
-    validation = document["residuals"]["validation"]
-    assert validation["source"] == str(measured / "held_out" / "measurements")
+    validation, = document["residuals"]["validation"]  # one held-out folder: one entry, of the same session
+    assert validation["source"] == str(measured / "held_out" / "measurements") and validation["session"] == "same"
     inputs = {item["role"]: item["path"] for item in document["provenance"]["inputs"]}
     for label in "ABC":  # each held-out file named, as each training one
         assert Path(inputs[f"held-out bb/{label}"]).name == Path(inputs[f"measurements bb/{label}"]).name == f"bb_{label}.csv"

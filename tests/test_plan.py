@@ -179,7 +179,7 @@ def test_results_document_gives_every_es_a_predicted_sigma(planned_and_run, tmp_
     assert "no readings were measured or simulated" in out.out
     assert "kincal: warning: this plan will not pin 13 of the 19 kept error sources" in out.err
     document = json.loads((tmp_path / "results.json").read_text())
-    assert document["command"] == "plan" and document["schema_version"] == 2
+    assert document["command"] == "plan" and document["schema_version"] == 3
     predicted = planned_and_run[PAPER][0]
     by_name = {e["name"]: e for e in document["error_sources"]}
     assert len(by_name) == 43

@@ -65,7 +65,7 @@ def pkm_document() -> dict:
             reason="orthogonal part 1.5e-16 < 0.001: its effect is that of bb_table_ball_x (-1)", merged_into={"bb_table_ball_x": -1.0}),
     ]
     return {
-        "schema": "kincal-results", "schema_version": 2, "kincal_version": "0.1.0", "command": "run",
+        "schema": "kincal-results", "schema_version": 3, "kincal_version": "0.1.0", "command": "run",
         "experiment": "machines/tsai_pkm/paper_experiment.yaml", "machine": "tsai_pkm", "simulated": True,
         "measurement_count": 153, "sample_count": 153,
         "eij": {"method": "grid", "grid_nodes": 252, "interpolation": "cubic",
@@ -107,7 +107,7 @@ def serial_document() -> dict:
         "full": {"label": "full geometry", "rms": 4.27e-3, "max": 9.9e-3, "train_rms": 1.59e-3, "kept": [31, 33, 33, 32, 33], "tolerances": [1e-3] * 5},
     }}
     return {
-        "schema": "kincal-results", "schema_version": 2, "kincal_version": "0.1.0", "command": "calibrate", "experiment": None,
+        "schema": "kincal-results", "schema_version": 3, "kincal_version": "0.1.0", "command": "calibrate", "experiment": None,
         "machine": "tiago", "simulated": False, "measurement_count": 3 * n, "sample_count": n,
         "eij": {"method": "exact", "grid_nodes": 0, "interpolation": None, "interpolation_error": None},
         "pruning": {"observability_ratio": 0.01, "correlation_tolerance": 0.001, "scale_by_tolerance": False, "kept_condition_number": 88.0},

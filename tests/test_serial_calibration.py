@@ -535,7 +535,7 @@ def test_cli_writes_urdf_results_and_report(capsys, tmp_path, arm):
     assert "27 parameters identified" in stdout and "cross-validation (4-fold" in stdout
     assert sorted(p.name for p in out.iterdir()) == ["arm6r.urdf", "arm6r_with_frames.urdf", "calibration_offsets.yaml", "experiment.yaml", "frames.yaml", "report.html", "results.json"]
     document = json.loads((out / "results.json").read_text())
-    assert (document["schema"], document["schema_version"], document["command"]) == ("kincal-results", 2, "calibrate")
+    assert (document["schema"], document["schema_version"], document["command"]) == ("kincal-results", 3, "calibrate")
     assert document["serial"]["identifiable"]["kept"] == 27
     entries = {e["name"]: e for e in document["error_sources"]}
     for entry in entries.values():
@@ -545,7 +545,7 @@ def test_cli_writes_urdf_results_and_report(capsys, tmp_path, arm):
     assert any(e["status"] == "correlated" and e["merged_into"] for e in entries.values())
     assert entries["mocap_instrument_x"]["source"] == entries["mocap_target_z"]["source"] == "mocap"  # the instrument's ES
     assert entries["shoulder_pan_joint_tx"]["source"] == "machine"
-    validation = document["residuals"]["validation"]
+    validation, = document["residuals"]["validation"]
     assert validation["after"]["rms"] < 1.5 * TRACKER_NOISE * np.sqrt(3)
     assert {"none", "offsets", "full", "prior"} <= set(document["residuals"]["cross_validation"]["results"])
     inputs = {item["role"]: item for item in document["provenance"]["inputs"]}

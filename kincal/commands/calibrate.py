@@ -13,6 +13,8 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+import numpy as np
+
 from kincal.commands import registry_from
 from kincal.commands.fitting import add_fitting_arguments, fit_changes, folds
 from kincal.commands.run import print_warnings
@@ -53,7 +55,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help=f"1-sigma noise per coordinate of the instrument (default {DEFAULT_NOISE * 1e3:g} mm, motion capture; "
                              "a laser tracker: about 0.01 mm); a bare number is metres")
     parser.add_argument("--angle-noise", help=f"1-sigma orientation noise for full poses (default noise / {DEFAULT_LEVER:g} m); a bare number is radians")
-    parser.add_argument("--validate", type=Path, metavar="HELD_OUT.csv", help="held-out postures: residual before and after calibration")
+    parser.add_argument("--validate", type=Path, action="append", metavar="HELD_OUT.csv",
+                        help="held-out postures of the same session (instrument and target not moved): residual before and after "
+                             "calibration, the predicted sigma and its coverage; repeatable")
+    parser.add_argument("--validate-new-session", type=Path, action="append", metavar="OTHER_DAY.csv",
+                        help="held-out postures of another session (instrument re-positioned, target re-mounted): scored with the "
+                             "instrument registered again on them alone, the calibrated robot held fixed; repeatable")
     parser.add_argument("--max-readings", type=int, metavar="N",
                         help=f"allow up to N readings, 3 per position posture (default {MAX_READINGS:,}; docs/limits.md)")
     parser.add_argument("--seed", type=int, help="the same as --fold-seed")
@@ -94,7 +101,8 @@ def run(args: argparse.Namespace) -> int:
     machine = load_serial(args.urdf, args.tip)
     options = options_from(args, parse_fixed(args.fix, machine, args.length_unit, args.angle_unit))
     where = (args.out or args.measurements.parent) / "experiment.yaml"
-    calibration = calibrate(args.urdf, args.measurements, tip=args.tip, options=options, validate=args.validate, registry=registry_from(args), where=where)
+    calibration = calibrate(args.urdf, args.measurements, tip=args.tip, options=options, validate=args.validate,
+                            validate_new_session=args.validate_new_session, registry=registry_from(args), where=where)
     if args.strict:
         check_strictly(calibration.identification)
     print_warnings(calibration.identification)
@@ -136,10 +144,14 @@ def summary(calibration: SerialCalibration) -> str:
                  f"{t.after['rms'] * 1e3:.3f} after; max {t.after['max'] * 1e3:.3f}")
     if t.after["angle_rms"] is not None:
         lines.append(f"orientation residual RMS (mrad): {t.before['angle_rms'] * 1e3:.3f} before, {t.after['angle_rms'] * 1e3:.3f} after")
-    if result.validation is not None:
-        v = result.validation
-        lines.append(f"held-out {result.validation_source} ({v.after['count']} postures): {v.before['rms'] * 1e3:.3f} before, "
-                     f"{v.after['rms'] * 1e3:.3f} after; max {v.after['max'] * 1e3:.3f}")
+    for validation in result.validations:
+        v = validation.evaluation
+        session = "another session: the instrument registered again on it" if validation.session == "new" else "same session"
+        line = (f"held-out {validation.source} ({v.after['count']} postures, {session}): {v.before['rms'] * 1e3:.3f} before, "
+                f"{v.after['rms'] * 1e3:.3f} after; max {v.after['max'] * 1e3:.3f}")
+        if v.coverage is not None:
+            line += f"; predicted sigma RMS {np.sqrt(np.mean(v.prediction_sigma**2)) * 1e3:.3f}, {v.coverage:.0%} of coordinates within 1 sigma"
+        lines.append(line)
     if result.cross_validation is not None:
         cv = result.cross_validation
         lines.append(f"cross-validation ({cv.folds}-fold, seed {cv.seed}), held-out RMS (mm): "

@@ -35,5 +35,5 @@ def run(args: argparse.Namespace) -> int:
     experiment = dataclasses.replace(experiment, setups=[dataclasses.replace(e, measurements=f) for e, f in zip(experiment.setups, files)])
     note_large_work(experiment)
     loaded = time.perf_counter()
-    result = identify(experiment, files, Kinematics(experiment.machine, jit=args.jit), held_out(experiment, args.validate))
+    result = identify(experiment, files, Kinematics(experiment.machine, jit=args.jit), held_out(experiment, args))
     return finish(result, args, "identify", loaded - started, started)

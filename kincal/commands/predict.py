@@ -26,9 +26,11 @@ from kincal.identification.prediction import Prediction, predict
 from kincal.model.kinematics import Kinematics
 
 PREDICTION_MARKER = "# kincal predicted positions"
-PREDICTION_COLUMNS = ("sample", "x", "y", "z", "sigma_x", "sigma_y", "sigma_z", "sigma", "sigma_um")
+PREDICTION_COLUMNS = ("sample", "x", "y", "z", "sigma_x", "sigma_y", "sigma_z", "sigma", "sigma_um", "expected_error", "expected_error_um")
 """``x,y,z`` the predicted position in the instrument frame (m), ``sigma_*`` its standard deviation
-per axis and ``sigma = sqrt(sigma_x² + sigma_y² + sigma_z²)`` (m), ``sigma_um`` the same in µm."""
+per axis and ``sigma = sqrt(sigma_x² + sigma_y² + sigma_z²)`` (m), ``sigma_um`` the same in µm;
+``expected_error`` the RMS distance expected between a new reading and the prediction (m: the
+parameters' part and what the model does not explain), ``expected_error_um`` the same in µm."""
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -76,11 +78,14 @@ def table(prediction: Prediction, source: str) -> str:
     """The terminal table: sample, predicted x, y, z (mm) and the standard deviations (µm)."""
     lines = [
         f"predicted positions in the frame of {prediction.setup} at the {len(prediction.positions)} poses of {source}",
-        f"{'sample':>6} {'x mm':>12} {'y mm':>12} {'z mm':>12} {'σx µm':>9} {'σy µm':>9} {'σz µm':>9} {'σ µm':>9}",
+        f"{'sample':>6} {'x mm':>12} {'y mm':>12} {'z mm':>12} {'σx µm':>9} {'σy µm':>9} {'σz µm':>9} {'σ µm':>9} {'error µm':>9}",
     ]
-    for i, (position, sigma, radius) in enumerate(zip(prediction.positions, prediction.sigma, prediction.radius)):
+    rows = zip(prediction.positions, prediction.sigma, prediction.radius, prediction.error_radius)
+    for i, (position, sigma, radius, error) in enumerate(rows):
         lines.append(f"{i:>6} " + " ".join(f"{v * 1e3:>12.4f}" for v in position) + " "
-                     + " ".join(f"{v * 1e6:>9.2f}" for v in (*sigma, radius)))
+                     + " ".join(f"{v * 1e6:>9.2f}" for v in (*sigma, radius, error)))
+    lines.append("σ: the parameters' uncertainty; error: the RMS distance expected between a new reading and the prediction "
+                 "(σ and what the model does not explain)")
     return "\n".join(lines)
 
 
@@ -90,11 +95,13 @@ def prediction_text(prediction: Prediction, source: str, experiment: str) -> str
         PREDICTION_MARKER,
         f"# experiment: {experiment}; poses: {source}; frame: the instrument of {prediction.setup}",
         "# sigma: sqrt(diag(J C J^T)), C the identified parameters' covariance, J the reading's derivative (docs/fitting.md)",
-        "# units: x=m, y=m, z=m, sigma_x=m, sigma_y=m, sigma_z=m, sigma=m, sigma_um=um",
+        "# expected_error: sqrt(sigma^2 + what the model does not explain), the RMS distance of a new reading from x,y,z",
+        "# units: x=m, y=m, z=m, sigma_x=m, sigma_y=m, sigma_z=m, sigma=m, sigma_um=um, expected_error=m, expected_error_um=um",
         ",".join(PREDICTION_COLUMNS),
     ]
-    for i, (position, sigma, radius) in enumerate(zip(prediction.positions, prediction.sigma, prediction.radius)):
+    rows = zip(prediction.positions, prediction.sigma, prediction.radius, prediction.error_radius)
+    for i, (position, sigma, radius, error) in enumerate(rows):
         values = [exact_number(float(v)) for v in (*position, *sigma, radius)]
-        lines.append(",".join([str(i), *values, f"{radius * 1e6:.3f}"]))
+        lines.append(",".join([str(i), *values, f"{radius * 1e6:.3f}", exact_number(float(error)), f"{error * 1e6:.3f}"]))
     return "\n".join(lines) + "\n"
 

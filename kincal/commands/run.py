@@ -34,8 +34,12 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments shared by ``run`` and ``identify``."""
     parser.add_argument("experiment", type=Path, help="the experiment YAML file")
     parser.add_argument("--out", type=Path, help="write results.json, report.html (and simulated measurement files) into this folder")
-    parser.add_argument("--validate", type=Path, metavar="HELD_OUT_DIR",
-                        help="held-out readings of the same set-ups, one <instrument>_<setup>.csv each: residual before and after calibration")
+    parser.add_argument("--validate", type=Path, action="append", metavar="HELD_OUT_DIR",
+                        help="held-out readings of the same set-ups in the same session, one <instrument>_<setup>.csv each: residual "
+                             "before and after calibration; repeatable")
+    parser.add_argument("--validate-new-session", type=Path, action="append", metavar="OTHER_DAY_DIR",
+                        help="held-out readings of another session (instrument moved), one <instrument>_<setup>.csv each: scored with "
+                             "each instrument registered again on them alone, the calibrated machine held fixed; repeatable")
     parser.add_argument("--eij", choices=("exact", "grid"), help="override how the EIJ is obtained")
     parser.add_argument("--timings", action="store_true", help="print how the wall time splits")
     parser.add_argument("--jit", action="store_true", default=None,
@@ -82,13 +86,15 @@ def note_large_work(experiment: Experiment) -> None:
         print(f"kincal: note: {estimate.describe()} (an estimate; docs/limits.md)", file=sys.stderr)
 
 
-def held_out(experiment: Experiment, folder: Path | None) -> HeldOut | None:
-    """The experiment's set-ups re-measured in ``folder`` (``--validate``), or None."""
-    if folder is None:
-        return None
-    if not folder.is_dir():
-        raise ConfigError("--validate takes a folder of <instrument>_<setup>.csv files (the set-ups measured again)", str(folder))
-    return HeldOut(str(folder), list(experiment.setups), [measurement_file(folder, entry) for entry in experiment.setups])
+def held_out(experiment: Experiment, args: argparse.Namespace) -> list[HeldOut]:
+    """The experiment's set-ups re-measured in the folders of ``--validate`` (same session) and ``--validate-new-session``."""
+    sets = []
+    for flag, session in (("validate", "same"), ("validate_new_session", "new")):
+        for folder in getattr(args, flag, None) or []:
+            if not folder.is_dir():
+                raise ConfigError(f"--{flag.replace('_', '-')} takes a folder of <instrument>_<setup>.csv files (the set-ups measured again)", str(folder))
+            sets.append(HeldOut(str(folder), list(experiment.setups), [measurement_file(folder, entry) for entry in experiment.setups], session))
+    return sets
 
 
 def measurement_file(folder: Path, entry: SetupEntry) -> Path:
@@ -101,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     experiment = apply_overrides(load_experiment(args.experiment, registry_from(args)), args)
     note_large_work(experiment)
     loaded = time.perf_counter()
-    result = identify(experiment, kinematics=Kinematics(experiment.machine, jit=args.jit), held_out=held_out(experiment, args.validate))
+    result = identify(experiment, kinematics=Kinematics(experiment.machine, jit=args.jit), held_out=held_out(experiment, args))
     return finish(result, args, "run", loaded - started, started)
 
 

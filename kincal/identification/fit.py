@@ -29,7 +29,9 @@ prediction of the others up to 4 mm worse.
 
 With ``prior = tolerance`` steps 3 and 4 are maximum a posteriori estimates: each kept ES has a
 zero-mean Gaussian prior of standard deviation ``prior_scale · tolerance``, so what the readings
-cannot pin stays near zero instead of absorbing noise (:func:`kincal.identification.least_squares.solve_linear`).
+cannot pin stays near zero instead of absorbing noise (:func:`kincal.identification.least_squares.solve_linear`);
+the readings weigh with the noise their residuals show, ``ŝ σ`` (:func:`kincal.identification.least_squares.noise_scale`),
+not with the stated ``σ`` alone.
 
 Units: SI (m, rad).
 """
@@ -42,7 +44,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from kincal.errors import IdentifiabilityError
-from kincal.identification.least_squares import Estimate, refine_nonlinear, solve_linear
+from kincal.identification.least_squares import Estimate, noise_scale, refine_nonlinear, solve_linear
 from kincal.identification.measurement_model import MeasurementModel
 from kincal.identification.options import FitOptions
 from kincal.identification.pruning import PruningResult, PruningStep, prune
@@ -151,10 +153,12 @@ def _solve(
         residual = (observed - nominal)[rows]
         empty = Estimate(np.zeros(0), np.zeros((0, 0)), residual, float(np.mean((residual / sigma[rows]) ** 2)) if rows.size else 0.0, 0)
         return empty, empty
-    prior = None
+    prior, scale_of_noise = None, 1.0
     if with_prior and options.prior == "tolerance":
-        prior = options.prior_scale * np.array([model.parameters[j].tolerance for j in kept])
-    linear = solve_linear(matrix[np.ix_(rows, kept)], (observed - nominal)[rows], sigma[rows], prior)
+        tolerance_prior = options.prior_scale * np.array([model.parameters[j].tolerance for j in kept])
+        scale_of_noise = noise_scale(matrix[np.ix_(rows, kept)], (observed - nominal)[rows], sigma[rows], tolerance_prior)
+        prior = tolerance_prior / scale_of_noise
+    linear = solve_linear(matrix[np.ix_(rows, kept)], (observed - nominal)[rows], sigma[rows], prior, scale_of_noise)
     if options.solver == "linear":
         return linear, linear
     size = len(model.parameters)
@@ -172,6 +176,7 @@ def _solve(
     scale = np.array([model.parameters[j].tolerance for j in kept])
     return linear, refine_nonlinear(
         residual_and_jacobian, linear.values, scale, sigma[rows], options.max_iterations, prior, residual, approximate=matrix[np.ix_(rows, kept)],
+        noise_scale=scale_of_noise,
     )
 
 
@@ -282,3 +287,70 @@ def fit(
         rows = np.flatnonzero(inliers[model.row_sample])
         linear, final = _solve(model, observed, sigma, nominal, matrix, kept, rows, options)
     return Fit(options, candidates, pruning, linear, final, before, before_kept, inliers, scale, selection, rejection)
+
+
+@dataclass(frozen=True)
+class Registration:
+    """The instruments' own ES fitted to some readings with the machine held fixed (a new session's registration).
+
+    Attributes:
+        values: the full parameter vector: the machine part as given, the instrument ES fitted
+            (zero where the readings do not pin them).
+        kept: the instrument columns fitted.
+    """
+
+    values: np.ndarray
+    kept: list[int]
+
+
+def fit_registration(model: MeasurementModel, observed: np.ndarray, sigma: np.ndarray, machine: np.ndarray, options: FitOptions) -> Registration:
+    """Register the instruments of ``model`` on ``observed`` alone, the machine held at ``machine`` (full vector).
+
+    A new measurement session moves the instrument (a tracker re-positioned, a ball bar's cups
+    re-glued, a marker re-mounted): its own ES are those of that session, not the training's. With
+    ``e = e_m + E_I x`` (``e_m`` the machine part of ``machine``, every instrument ES zero, ``E_I``
+    the instrument columns that the readings pin after pruning ``W M_I``):
+
+        x = argmin |W (y - g(e_m + E_I x))|^2
+
+    by linear least squares at ``e_m``, then Gauss-Newton on the full model. The machine is not
+    touched, so a calibrated machine is scored on what it predicts of a new session's readings up
+    to the instrument's placement.
+
+    Raises:
+        SolverError: the refinement did not converge.
+    """
+    base = np.zeros(len(model.parameters))
+    base[: model.n_machine] = machine[: model.n_machine]
+    instrument = candidate_columns(model, "none")
+    if not instrument:
+        return Registration(base, [])
+    readings, local = model.evaluate(base, with_matrix=True, columns=instrument)
+    matrix = np.zeros((len(observed), len(model.parameters)))
+    matrix[:, instrument] = local
+    try:
+        kept = _prune(matrix, sigma, model, instrument, replace(options, preferred=()), None, "registration").kept
+    except IdentifiabilityError:  # the readings see no instrument ES: the instrument as registered in closed form
+        return Registration(base, [])
+    if not kept:
+        return Registration(base, [])
+    if len(observed) <= len(kept):
+        raise IdentifiabilityError(f"{len(observed)} readings of a new session cannot register its instrument's {len(kept)} error sources "
+                                   "and leave anything to score; measure more samples in that session")
+    linear = solve_linear(matrix[:, kept], observed - readings, sigma)
+
+    def with_values(x: np.ndarray) -> np.ndarray:
+        e = base.copy()
+        e[kept] = x
+        return e
+
+    def residual_and_jacobian(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        value, jacobian = model.evaluate(with_values(x), with_matrix=True, columns=kept)
+        return observed - value, jacobian
+
+    if options.solver == "linear":
+        return Registration(with_values(linear.values), kept)
+    scale = np.array([model.parameters[j].tolerance for j in kept])
+    refined = refine_nonlinear(residual_and_jacobian, linear.values, scale, sigma, options.max_iterations,
+                               residual=lambda x: observed - model.readings(with_values(x)), approximate=matrix[:, kept])
+    return Registration(with_values(refined.values), kept)

@@ -21,6 +21,7 @@ Gauss-Newton of the Levenberg-Marquardt family) takes over from the last point.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -82,12 +83,13 @@ def _variance(weighted_residual: np.ndarray, parameters: int) -> float:
     return float(weighted_residual @ weighted_residual / freedom)
 
 
-def _posterior(weighted: np.ndarray, weighted_residual: np.ndarray, prior: np.ndarray) -> tuple[np.ndarray, float]:
+def _posterior(weighted: np.ndarray, weighted_residual: np.ndarray, prior: np.ndarray, noise_scale: float = 1.0) -> tuple[np.ndarray, float]:
     """Posterior covariance and ``s^2`` of a fit with a zero-mean prior of standard deviations ``prior``.
 
     With ``A = J^T J`` (``J = W M``) and ``P = diag(prior)``: the effective number of parameters
     is ``p_eff = tr((A + P^-2)^-1 A)``, ``s^2 = |r|^2 / (m - p_eff)``, and the covariance is
-    ``(A / s^2 + P^-2)^-1``, formed as ``P (P A P / s^2 + I)^-1 P`` for accuracy.
+    ``(A / s^2 + P_0^-2)^-1`` with ``P_0 = ŝ P`` the prior before the noise scale ``ŝ`` of
+    :func:`noise_scale` divided it, formed as ``P_0 (P_0 A P_0 / s^2 + I)^-1 P_0`` for accuracy.
     """
     scaled = weighted * prior  # J P
     a = scaled.T @ scaled
@@ -97,10 +99,13 @@ def _posterior(weighted: np.ndarray, weighted_residual: np.ndarray, prior: np.nd
     if freedom <= 0:
         raise IdentifiabilityError(f"{weighted_residual.size} readings cannot identify {effective:.1f} effective parameters; add readings")
     variance = float(weighted_residual @ weighted_residual / freedom)
-    return prior[:, None] * np.linalg.inv(a / variance + identity) * prior[None, :], variance
+    original = prior * noise_scale
+    return original[:, None] * np.linalg.inv(a * noise_scale**2 / variance + identity) * original[None, :], variance
 
 
-def solve_linear(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, prior: np.ndarray | None = None) -> Estimate:
+def solve_linear(
+    matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, prior: np.ndarray | None = None, noise_scale: float = 1.0,
+) -> Estimate:
     """Weighted linear least squares ``observed ≈ matrix · x`` (see the module docstring).
 
     With a ``prior`` (standard deviations ``p_j`` of a zero-mean Gaussian prior on each
@@ -112,13 +117,15 @@ def solve_linear(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, pr
         observed: the readings minus the nominal readings (m,).
         sigma: the 1-sigma noise of each reading (m,).
         prior: the prior's standard deviation of each parameter (n,), SI, or None.
+        noise_scale: ``ŝ`` (:func:`noise_scale`) when ``prior`` is the tolerance prior divided by it:
+            the covariance is then the posterior's with the noise ``ŝ σ`` and the prior ``ŝ p``.
     """
     weighted = matrix / sigma[:, None]
     if prior is not None:
         stacked = np.vstack([weighted * prior, np.eye(len(prior))])
         values = tall_lstsq(stacked, np.concatenate([observed / sigma, np.zeros(len(prior))])) * prior
         residual = observed - matrix @ values
-        covariance, variance = _posterior(weighted, residual / sigma, prior)
+        covariance, variance = _posterior(weighted, residual / sigma, prior, noise_scale)
         return Estimate(values, covariance, residual, variance, 1)
     scale = np.linalg.norm(weighted, axis=0)
     values = tall_lstsq(weighted / scale, observed / sigma) / scale
@@ -127,10 +134,37 @@ def solve_linear(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, pr
     return Estimate(values, _covariance(weighted, variance), residual, variance, 1)
 
 
+NOISE_SCALE_ROUNDS = 50
+"""Fixed-point rounds of :func:`noise_scale` at most (it settles in 5-15 on real data)."""
+
+
+def noise_scale(matrix: np.ndarray, observed: np.ndarray, sigma: np.ndarray, prior: np.ndarray) -> float:
+    """The noise scale ``ŝ`` the readings show under a prior: the fixed point ``ŝ = s(ŝ)`` of the MAP fit.
+
+    A prior weighs the readings against the tolerances, so the fit depends on the stated noise
+    ``σ`` unless that is right: the cost ``|W (y - M x)|^2 / ŝ^2 + |x / p|^2`` uses the noise the
+    residuals show, ``ŝ σ``. ``ŝ`` solves ``ŝ^2 = s^2(ŝ) = |W r(ŝ)|^2 / (m - p_eff(ŝ))`` with
+    ``r(ŝ)`` the residual of the MAP fit with prior ``p / ŝ`` (:func:`solve_linear`), iterated
+    from ``ŝ = 1``. The estimate is then the same whatever global factor the noise was stated
+    with (a mis-stated datasheet cannot flip the choice of a prior), and equals the stated-noise
+    MAP where the residuals match the noise (``ŝ = 1``).
+
+    Raises:
+        IdentifiabilityError: too few readings for the effective parameters.
+    """
+    scale = 1.0
+    for _ in range(NOISE_SCALE_ROUNDS):
+        updated = math.sqrt(solve_linear(matrix, observed, sigma, prior / scale).residual_variance)
+        if abs(updated - scale) <= 1e-4 * scale or updated <= 0.0:
+            return max(updated, 1e-12)
+        scale = updated
+    return scale
+
+
 def refine_nonlinear(
     residual_and_jacobian: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], start: np.ndarray, scale: np.ndarray,
     sigma: np.ndarray, max_iterations: int = 50, prior: np.ndarray | None = None, residual: Callable[[np.ndarray], np.ndarray] | None = None,
-    approximate: np.ndarray | None = None,
+    approximate: np.ndarray | None = None, noise_scale: float = 1.0,
 ) -> Estimate:
     """Gauss-Newton on the full model from the linear solution, the trust region should a step fail (module docstring).
 
@@ -163,6 +197,7 @@ def refine_nonlinear(
 
     Raises:
         SolverError: the solver did not converge.
+        noise_scale: ``ŝ`` when ``prior`` was divided by it (:func:`solve_linear`).
     """
     cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
@@ -236,7 +271,7 @@ def refine_nonlinear(
     cache.clear()
     del jacobian
     if prior is not None:
-        covariance, variance = _posterior(weighted, residual / sigma, prior)
+        covariance, variance = _posterior(weighted, residual / sigma, prior, noise_scale)
         return Estimate(x, covariance, residual, variance, evaluations)
     variance = _variance(residual / sigma, len(start))
     return Estimate(x, _covariance(weighted, variance), residual, variance, evaluations)

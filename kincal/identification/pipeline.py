@@ -20,6 +20,7 @@ CSV) all run :func:`identify`.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -38,13 +39,16 @@ from kincal.identification.options import PARAMETER_SET_LABELS, FitOptions
 from kincal.identification.pruning import PruningResult
 from kincal.identification.stopwatch import Stopwatch
 from kincal.identification.validation import (
+    SESSIONS,
     CrossValidation,
     Evaluation,
     ModelChoice,
+    UnexplainedScale,
+    Validation,
     choose_parameters,
     cross_validation,
     evaluate,
-    prediction_sigma,
+    score_held_out,
     select_tolerance,
     standard_candidates,
 )
@@ -95,11 +99,19 @@ class HeldOut:
         setups: their set-ups (the experiment's own, re-measured, or new ones of the same
             instruments: their ES are the training set-ups' columns).
         files: the measurement file of each set-up (None: the set-up's own ``readings``).
+        session: ``same`` (measured in the training's session: the training's registration of
+            the instrument holds) or ``new`` (another session: the instrument moved, registered
+            again on these readings alone; :data:`~kincal.identification.validation.SESSIONS`).
     """
 
     source: str
     setups: list[SetupEntry]
     files: list[Path | None]
+    session: str = "same"
+
+
+SAME_SESSION_WARNING_RATIO = 5.0
+"""A same-session held-out residual this many times the training residual suggests the instrument moved."""
 
 
 @dataclass
@@ -129,10 +141,8 @@ class Identification(ScaledJacobianFigures):
         rejection: with ``select: cv`` and a robust loss that rejected samples, the check of that
             rejection (:attr:`kincal.identification.fit.Fit.rejection`): kept only if it predicts better.
         training: residuals before and after on the training readings (every sample).
-        validation: on held-out readings, or None.
-        validation_source: what the held-out readings were.
-        validation_files: the files they were read from, by held-out set-up label (those that have one).
-        validation_model: their measurement model.
+        validations: the held-out readings' scores, one per :class:`HeldOut` (same or new session).
+        unexplained: what the model does not explain, for the predicted sigma of new readings.
         cross_validation: K-fold cross-validation of the parameter sets and the prior, or None.
         choice: with ``parameters: auto``, what was chosen and why.
         lines: per sample, its line in a postures file (None where it has none).
@@ -163,10 +173,8 @@ class Identification(ScaledJacobianFigures):
     robust_scale: float | None = None
     selection: dict[float, float] | None = None
     rejection: dict[str, float] | None = None
-    validation: Evaluation | None = None
-    validation_source: str | None = None
-    validation_files: dict[str, Path] = field(default_factory=dict)
-    validation_model: MeasurementModel | None = None
+    validations: list[Validation] = field(default_factory=list)
+    unexplained: UnexplainedScale | None = None
     cross_validation: CrossValidation | None = None
     choice: ModelChoice | None = None
     lines: list[int | None] = field(default_factory=list)
@@ -193,6 +201,11 @@ class Identification(ScaledJacobianFigures):
         """``W M_kept diag(tol_kept)``: dimensionless, in units of noise per tolerance."""
         tolerances = np.array([self.experiment.parameters[j].tolerance for j in self.pruning.kept])
         return self.matrix[:, self.pruning.kept] / self.sigma[:, None] * tolerances
+
+    @property
+    def validation(self) -> Evaluation | None:
+        """The first held-out set's evaluation (``validations[0].evaluation``), or None."""
+        return self.validations[0].evaluation if self.validations else None
 
     @property
     def residual_ratio(self) -> float:
@@ -313,6 +326,43 @@ def register(models: list[SetupModel], readings: np.ndarray) -> list[SetupModel]
     return out
 
 
+def _group(model: SetupModel) -> tuple[int, ...]:
+    return (id(model.instrument), *model.errors.tolist())
+
+
+def _equal(a: object, b: object) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape == b.shape and bool(np.array_equal(a, b))
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):
+        return a is b
+
+
+def register_as_training(held: list[SetupModel], unregistered: list[SetupModel], registered: list[SetupModel]) -> list[SetupModel] | None:
+    """Held-out set-ups of the training's session, given the training's registration of the set-ups whose ES they share.
+
+    The registration (:func:`register`) moves only a set-up's nominal frame fields; those a
+    training set-up's registration changed are copied onto each held-out set-up of its group, so
+    the held-out readings never move the point the training fit linearised about.
+
+    Returns:
+        The held-out set-ups, or None when one shares its ES with no training set-up (its
+        instrument was never registered in the training session).
+    """
+    changes = {}
+    for before, after in zip(unregistered, registered):
+        if dataclasses.is_dataclass(after.setup):
+            changes[_group(after)] = {f.name: getattr(after.setup, f.name) for f in dataclasses.fields(after.setup)
+                                      if f.name not in ("label", "samples") and not _equal(getattr(before.setup, f.name), getattr(after.setup, f.name))}
+    out = []
+    for model in held:
+        if _group(model) not in changes:
+            return None
+        out.append(replace(model, setup=dataclasses.replace(model.setup, **changes[_group(model)])) if changes[_group(model)] else model)
+    return out
+
+
 def fit_label(options: FitOptions) -> str:
     """``full geometry``, ``joint offsets``, ``registration only``, or ``full geometry, prior 3 x tolerance``."""
     label = PARAMETER_SET_LABELS[options.parameters]
@@ -382,7 +432,8 @@ def _pruned_truth_warnings(result: Identification) -> list[str]:
 
 
 def identify(
-    experiment: Experiment, measurement_files: list | None = None, kinematics: Kinematics | None = None, held_out: HeldOut | None = None,
+    experiment: Experiment, measurement_files: list | None = None, kinematics: Kinematics | None = None,
+    held_out: HeldOut | list[HeldOut] | None = None,
 ) -> Identification:
     """Run the pipeline of the module docstring.
 
@@ -391,8 +442,11 @@ def identify(
         measurement_files: one CSV path per set-up (default: the experiment's own files; ignored
             when the experiment simulates).
         kinematics: reuse an existing kinematics of the experiment's machine.
-        held_out: readings to judge the calibrated model on (measured even when the experiment
-            simulates its training readings).
+        held_out: readings to judge the calibrated model on, one :class:`HeldOut` or several
+            (measured even when the experiment simulates its training readings). They never touch
+            the training: registration, pruning, model choice, cross-validation and noise
+            estimate use the training readings alone, so the results equal those without them
+            apart from the validations.
 
     Raises:
         ConfigError: more readings or grid nodes than the experiment's limits (:func:`check_limits`).
@@ -404,20 +458,20 @@ def identify(
 
     kinematics = kinematics or Kinematics(experiment.machine)
     parameters = experiment.parameters
-    setups = build_setups(experiment, kinematics)
-    held_setups = [setup_model(experiment, kinematics, entry) for entry in held_out.setups] if held_out else []
+    held_outs = [] if held_out is None else [held_out] if isinstance(held_out, HeldOut) else list(held_out)
+    unregistered = build_setups(experiment, kinematics)
+    held_setups = [[setup_model(experiment, kinematics, entry) for entry in h.setups] for h in held_outs]
     lap("graph")
     true_values = None
     if experiment.simulated:
         true_values = np.zeros(len(parameters))
         for name, value in experiment.true_errors.items():
             true_values[[p.name for p in parameters].index(name)] = value
-        observed = simulate_readings(experiment, MeasurementModel(kinematics, setups, parameters), true_values)
+        observed = simulate_readings(experiment, MeasurementModel(kinematics, unregistered, parameters), true_values)
     else:
         observed = read_measurements(experiment, measurement_files or [s.measurements for s in experiment.setups])
-    held_observed = read_measurements(experiment, held_out.files, held_out.setups) if held_out else np.zeros(0)
-    registered = register(setups + held_setups, np.concatenate([observed, held_observed]))
-    setups, held_setups = registered[: len(setups)], registered[len(setups) :]
+    held_observed = [read_measurements(experiment, h.files, h.setups) for h in held_outs]
+    setups = register(unregistered, observed)
     model = MeasurementModel(kinematics, setups, parameters)
     sigma = noise_of(model, observed)
     lap("measurements")
@@ -451,18 +505,6 @@ def identify(
         evaluate(model, observed, fitted.before_values, fitted.values()), fitted.robust_scale, fitted.selection, fitted.rejection,
         lines=lines, choice=choice,
     )
-    if held_out:
-        result.validation_model = MeasurementModel(kinematics, held_setups, parameters)
-        result.validation = replace(
-            evaluate(result.validation_model, held_observed, result.before_values, result.values()),
-            prediction_sigma=prediction_sigma(result.validation_model, result.values(), result.pruning.kept, result.final.covariance),
-        )
-        result.validation_source = held_out.source
-        result.validation_files = {
-            entry.label: Path(file) if file is not None else Path(entry.postures.measurements.path)
-            for entry, file in zip(held_out.setups, held_out.files) if file is not None or entry.postures is not None
-        }
-        lap("validation")
     if experiment.cross_validate:
         candidates = standard_candidates(options)
         if choice is not None and choice.chosen not in {label for label, _ in candidates.values()}:
@@ -470,11 +512,68 @@ def identify(
         exclude = None if fitted.inliers.all() else ~fitted.inliers
         result.cross_validation = cross_validation(model, observed, sigma, matrix, nominal, candidates, experiment.cross_validate, experiment.fold_seed, exclude)
         lap("cross_validation")
+    result.unexplained = unexplained_scale(result)
+    notes = []
+    for h, held, readings in zip(held_outs, held_setups, held_observed):
+        result.validations.append(validate(result, h, held, unregistered, readings, notes))
+    if held_outs:
+        lap("validation")
     result.problems = problems + fit_checks(result)
-    result.warnings = [w for entry in [*experiment.setups, *(held_out.setups if held_out else [])] if entry.postures
-                       for w in entry.postures.warnings] + result.problems + _warnings(result)
+    result.warnings = [w for entry in [*experiment.setups, *(e for h in held_outs for e in h.setups)] if entry.postures
+                       for w in entry.postures.warnings] + result.problems + notes + _warnings(result)
     result.timings = stopwatch.timings
     return result
+
+
+def unexplained_scale(result: Identification) -> UnexplainedScale:
+    """``s`` of the final fit and, where a cross-validation of the chosen fit ran, its held-out weighted RMS ``s_cv``."""
+    cross_validated = None
+    for cv in (result.choice.cross_validation if result.choice else None, result.cross_validation):
+        if cv is None:
+            continue
+        used = fit_label(result.options)
+        entry = next((e for e in cv.results.values() if e["label"].split(" (")[0] == used and np.isfinite(e.get("weighted_rms", np.inf))), None)
+        if entry is not None:
+            cross_validated = float(entry["weighted_rms"])
+            break
+    return UnexplainedScale(result.residual_ratio, cross_validated)
+
+
+def validate(
+    result: Identification, held_out: HeldOut, setups: list[SetupModel], unregistered: list[SetupModel], observed: np.ndarray, notes: list[str],
+) -> Validation:
+    """Score one held-out set (:func:`~kincal.identification.validation.score_held_out`).
+
+    Same session: the held-out set-ups take the training's registration (:func:`register_as_training`);
+    one whose ES no training set-up shares is scored as a new session, with a note. New session:
+    registered in closed form on its own readings, then its instrument ES fitted on them alone.
+    A same-session residual above :data:`SAME_SESSION_WARNING_RATIO` times the training residual
+    adds a note suggesting a new session.
+    """
+    session = held_out.session
+    if session not in SESSIONS:
+        raise ValueError(f"held-out session {session!r}; expected one of {SESSIONS}")
+    registered = register_as_training(setups, unregistered, result.model.setups) if session == "same" else None
+    if session == "same" and registered is None:
+        notes.append(f"held-out {held_out.source}: a set-up shares its instrument's error sources with no training set-up; "
+                     "scored as a new session (its instrument registered on its own readings)")
+        session = "new"
+    if registered is None:
+        registered = register(setups, observed)
+    model = MeasurementModel(result.kinematics, registered, result.experiment.parameters)
+    sigma = noise_of(model, observed)
+    evaluation, refitted = score_held_out(model, observed, sigma, session, result.before_values, result.values(), result.pruning.kept,
+                                          result.final.covariance, result.options, result.unexplained)
+    files = {entry.label: Path(file) if file is not None else Path(entry.postures.measurements.path)
+             for entry, file in zip(held_out.setups, held_out.files) if file is not None or entry.postures is not None}
+    training_rms = result.training.after["rms"]
+    if session == "same" and evaluation.after["rms"] > SAME_SESSION_WARNING_RATIO * training_rms > 0.0:
+        notes.append(
+            f"held-out {held_out.source}: {evaluation.after['rms'] * 1e6:.4g} µm RMS, {evaluation.after['rms'] / training_rms:.3g} times the "
+            "training residual: if the instrument was moved or the target re-mounted since the training readings, score it as a new "
+            "session (--validate-new-session), which registers the instrument again on these readings"
+        )
+    return Validation(held_out.source, session, evaluation, model, files, refitted)
 
 
 def check_strictly(result: Identification) -> None:

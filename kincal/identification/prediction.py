@@ -19,9 +19,11 @@ postures (the same function the fit used). The prediction is in the instrument f
 that is what the readings pin: the machine's base frame is known only through the registration
 (the ES that would move it relative to the instrument are pruned as correlated with the
 instrument's own), so a tool position in the base frame carries an error the readings never
-saw. ``σ_i`` is the model's uncertainty only: a new reading of the point
-differs from ``y_i`` by about ``sqrt(σ_i² + 3 σ_noise²)``. It is first order in the error of
-the parameters (a test checks it against Monte Carlo draws from ``C``).
+saw. ``σ_i`` is the model's uncertainty only; a new reading of the point differs from ``y_i``
+by ``error_sigma`` per axis, which adds what the model does not explain (the residual ratio
+``s`` times the noise, or the cross-validated error where that is larger:
+:func:`kincal.identification.validation.prediction_variance`). ``σ_i`` is first order in the
+error of the parameters (a test checks it against Monte Carlo draws from ``C``).
 
 Units: SI (m, rad).
 """
@@ -34,7 +36,8 @@ import numpy as np
 
 from kincal.errors import ConfigError
 from kincal.identification.measurement_model import MeasurementModel, SetupModel
-from kincal.identification.pipeline import Identification
+from kincal.identification.pipeline import Identification, noise_of
+from kincal.identification.validation import UnexplainedScale, prediction_variance
 
 
 @dataclass(frozen=True)
@@ -46,12 +49,16 @@ class Prediction:
         configurations: (N, n_q) the calibrated machine's configurations at the commands.
         positions: (N, 3) the predicted positions, m.
         covariance: (N, 3, 3) their covariance ``J_i C J_i^T``, m².
+        error_sigma: (N, 3) per axis, the standard deviation of a new reading's difference from the
+            prediction: the parameters' part and what the model does not explain
+            (:func:`kincal.identification.validation.prediction_variance`), m.
     """
 
     setup: str
     configurations: np.ndarray
     positions: np.ndarray
     covariance: np.ndarray
+    error_sigma: np.ndarray
 
     @property
     def sigma(self) -> np.ndarray:
@@ -62,6 +69,11 @@ class Prediction:
     def radius(self) -> np.ndarray:
         """(N,) ``sqrt(tr Σ_i)``, the RMS radius of each position's uncertainty, m."""
         return np.sqrt(np.clip(np.trace(self.covariance, axis1=1, axis2=2), 0.0, None))
+
+    @property
+    def error_radius(self) -> np.ndarray:
+        """(N,) the RMS distance expected between a new reading and the prediction, ``sqrt(Σ error_sigma²)``, m."""
+        return np.sqrt(np.sum(self.error_sigma**2, axis=1))
 
 
 def nominal_configurations(
@@ -124,7 +136,10 @@ def predict(
         raise ConfigError(f"set-up '{setup}' does not read a position (x, y, z) per sample")
     jacobian = matrix[lengths][:, kept].reshape(-1, 3, len(kept))
     covariance = np.einsum("nik,kl,njl->nij", jacobian, result.final.covariance, jacobian)
-    return Prediction(setup, configurations, readings[lengths].reshape(-1, 3), covariance)
+    noise = noise_of(model, readings)[lengths].reshape(-1, 3)
+    unexplained = result.unexplained or UnexplainedScale(result.residual_ratio)
+    error = np.sqrt(prediction_variance(np.diagonal(covariance, axis1=1, axis2=2), noise, unexplained))
+    return Prediction(setup, configurations, readings[lengths].reshape(-1, 3), covariance, error)
 
 
 def prediction_model(result: Identification, index: int, commands: np.ndarray) -> MeasurementModel:

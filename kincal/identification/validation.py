@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from kincal.errors import ConfigError, IdentifiabilityError, KincalError
-from kincal.identification.fit import Fit, fit
+from kincal.identification.fit import Fit, fit, fit_registration
 from kincal.identification.measurement_model import MeasurementModel
 from kincal.identification.options import PARAMETER_SET_LABELS, SELECT_FOLDS, SELECT_GRID, FitOptions
 
@@ -61,8 +61,10 @@ class Evaluation:
         distances_before, distances_after: (samples,) per-sample length residual, m.
         angles_before, angles_after: (samples,) per-sample angle residual, rad, or None.
         residual_before, residual_after: the readings minus each model (n,), SI.
-        prediction_sigma: (samples,) the standard deviation of the calibrated model's prediction of
-            each sample's length readings (m; :func:`prediction_sigma`), or None.
+        prediction_sigma: (samples,) the standard deviation of the calibrated model's prediction
+            error of each sample's length readings (m; :func:`reading_sigma`), or None.
+        coverage: the fraction of the length readings whose error after calibration is within
+            their predicted 1 sigma (about 0.68 when the sigmas are honest), or None.
     """
 
     before: dict[str, Any]
@@ -74,19 +76,81 @@ class Evaluation:
     residual_before: np.ndarray
     residual_after: np.ndarray
     prediction_sigma: np.ndarray | None = None
+    coverage: float | None = None
 
 
-def prediction_sigma(model: MeasurementModel, values: np.ndarray, kept: list[int], covariance: np.ndarray) -> np.ndarray:
-    """Per sample, the standard deviation of the predicted length readings from the parameters' covariance (m).
+@dataclass(frozen=True)
+class Validation:
+    """Held-out readings the fit did not see, and how the calibrated model predicts them.
 
-    With ``M_k`` the rows of ``M`` at the identified parameters for the kept columns and ``C``
-    their covariance, each reading's variance is ``diag(M_k C M_k^T)``; a sample's is the sum
-    over its length readings (the RMS radius of a position's uncertainty).
+    Attributes:
+        source: what they are, for the report (a folder, a file).
+        session: ``same`` (the training session's instrument set-up: scored with its registration)
+            or ``new`` (another session: the instrument registered again on these readings alone,
+            the calibrated machine held fixed; :func:`kincal.identification.fit.fit_registration`).
+        evaluation: before and after, with the predicted sigma and its coverage.
+        model: their measurement model.
+        files: the files they were read from, by set-up label (those that have one).
+        registered: with ``session = new``, the instrument columns fitted on them.
     """
-    _, matrix = model.evaluate(values, with_matrix=True)
-    rows = matrix[:, kept]
-    variance = np.einsum("ij,jk,ik->i", rows, covariance, rows)
-    lengths = np.where(model.row_kind == "length", variance, 0.0)
+
+    source: str
+    session: str
+    evaluation: Evaluation
+    model: MeasurementModel
+    files: dict[str, Any]
+    registered: list[int]
+
+
+SESSIONS = ("same", "new")
+"""How held-out readings relate to the training: the same measurement session, or another one."""
+
+
+@dataclass(frozen=True)
+class UnexplainedScale:
+    """What the calibrated model does not explain, as a ratio to the instruments' stated noise.
+
+    Attributes:
+        residual_ratio: ``s`` of the final fit (``s^2 = |W r|^2 / (m - p_eff)``).
+        cross_validated: ``s_cv``, the cross-validated weighted RMS of the chosen fit
+            (``sqrt(mean (r_held / σ)^2)``), or None when no cross-validation ran.
+    """
+
+    residual_ratio: float
+    cross_validated: float | None = None
+
+
+def prediction_variance(parameter_variance: np.ndarray, sigma: np.ndarray, unexplained: UnexplainedScale) -> np.ndarray:
+    """Per reading, the variance of the calibrated model's prediction error (SI²).
+
+    A new reading differs from the prediction by the parameters' error and by what the model does
+    not explain (noise, and every effect the model lacks: compliance, backlash, ...). With
+    ``v_i = (M_k C M_k^T)_ii`` the parameters' part, ``σ_i`` the stated noise and ``s``, ``s_cv``
+    of :class:`UnexplainedScale`:
+
+        σ_pred,i^2 = max(v_i + (s σ_i)^2,  (s_cv σ_i)^2)
+
+    the second term, where cross-validation ran, being the error actually met on left-out
+    readings (it holds the parameters' error of the smaller fits too).
+    """
+    variance = parameter_variance + (unexplained.residual_ratio * sigma) ** 2
+    if unexplained.cross_validated is not None:
+        variance = np.maximum(variance, (unexplained.cross_validated * sigma) ** 2)
+    return variance
+
+
+def reading_sigma(
+    model: MeasurementModel, values: np.ndarray, columns: Sequence[int], covariance: np.ndarray, sigma: np.ndarray, unexplained: UnexplainedScale,
+) -> np.ndarray:
+    """Per reading, ``σ_pred,i`` (:func:`prediction_variance`) with ``M_k`` the rows of ``M`` at ``values`` for ``columns`` (SI)."""
+    columns = list(columns)
+    _, matrix = model.evaluate(values, with_matrix=True, columns=columns)
+    return np.sqrt(prediction_variance(np.einsum("ij,jk,ik->i", matrix, covariance, matrix), sigma, unexplained))
+
+
+def sample_sigma(model: MeasurementModel, per_reading: np.ndarray) -> np.ndarray:
+    """Per sample, the RMS radius of its length readings' sigmas: ``sqrt(Σ σ_i^2)`` (m)."""
+    lengths = np.where(model.row_kind == "length", per_reading**2, 0.0)
     return np.sqrt(np.bincount(model.row_sample, weights=lengths, minlength=model.sample_count))
 
 
@@ -97,6 +161,35 @@ def evaluate(model: MeasurementModel, observed: np.ndarray, before: np.ndarray, 
     length_b, angle_b = sample_sizes(model, residual_before)
     length_a, angle_a = sample_sizes(model, residual_after)
     return Evaluation(statistics(length_b, angle_b), statistics(length_a, angle_a), length_b, length_a, angle_b, angle_a, residual_before, residual_after)
+
+
+def score_held_out(
+    model: MeasurementModel, observed: np.ndarray, sigma: np.ndarray, session: str, before: np.ndarray, after: np.ndarray, kept: Sequence[int],
+    covariance: np.ndarray, options: FitOptions, unexplained: UnexplainedScale,
+) -> tuple[Evaluation, list[int]]:
+    """Held-out readings scored before and after calibration, with the predicted sigma and its coverage.
+
+    ``session = same``: the training's registration (``before`` and ``after`` as identified).
+    ``session = new``: the instrument registered again on these readings alone
+    (:func:`~kincal.identification.fit.fit_registration`), the machine nominal (before) and as
+    calibrated (after); the predicted sigma then carries the machine's parameters only.
+
+    Returns:
+        The evaluation, and the instrument columns registered again (new session; else empty).
+    """
+    kept = list(kept)
+    registered: list[int] = []
+    if session == "new":
+        before = fit_registration(model, observed, sigma, np.zeros_like(before), options).values
+        registration = fit_registration(model, observed, sigma, after, options)
+        after, registered = registration.values, registration.kept
+        machine = [i for i, j in enumerate(kept) if j < model.n_machine]
+        kept, covariance = [kept[i] for i in machine], covariance[np.ix_(machine, machine)]
+    evaluation = evaluate(model, observed, before, after)
+    per_reading = reading_sigma(model, after, kept, covariance, sigma, unexplained)
+    lengths = model.row_kind == "length"
+    coverage = float(np.mean(np.abs(evaluation.residual_after[lengths]) <= per_reading[lengths])) if lengths.any() else None
+    return replace(evaluation, prediction_sigma=sample_sigma(model, per_reading), coverage=coverage), registered
 
 
 def fold_indices(count: int, folds: int, seed: int = 0) -> list[np.ndarray]:
@@ -127,13 +220,23 @@ def _usable(model: MeasurementModel, exclude: np.ndarray | None) -> np.ndarray:
 
 def _held_out_sizes(
     model: MeasurementModel, observed: np.ndarray, sigma: np.ndarray, options: FitOptions, matrix: np.ndarray, nominal: np.ndarray,
-    train: np.ndarray, held: np.ndarray,
+    train: np.ndarray, held: np.ndarray, session: str = "same",
 ) -> tuple[np.ndarray, np.ndarray, Fit, np.ndarray]:
-    """Fit on ``train``; per held sample its length residual (m), the weighted held residual, the fit, and its training sizes."""
+    """Fit on ``train``; per held sample its length residual (m), the weighted held residual, the fit, and its training sizes.
+
+    With ``session = new`` the held samples are scored as another session's: their instrument
+    registered again on them alone, the fold's machine held (:func:`fit_registration`); the
+    registration absorbs ``k`` of their ``n`` readings' freedom, so their residuals are scaled by
+    ``sqrt(n / (n - k))`` to stay unbiased estimates of the error met in a new session.
+    """
     result = _fit_part(model, observed, sigma, options, matrix, nominal, train)
     values = result.values()
     held_model, held_rows = model.subset(held)
-    residual = observed[held_rows] - held_model.readings(values)
+    if session == "new":
+        registration = fit_registration(held_model, observed[held_rows], sigma[held_rows], values, options)
+        residual = (observed[held_rows] - held_model.readings(registration.values)) * math.sqrt(len(held_rows) / (len(held_rows) - len(registration.kept)))
+    else:
+        residual = observed[held_rows] - held_model.readings(values)
     train_model, train_rows = model.subset(train)
     training = sample_sizes(train_model, observed[train_rows] - train_model.readings(values))[0]
     return sample_sizes(held_model, residual)[0], residual / sigma[held_rows], result, training
@@ -175,6 +278,23 @@ def select_tolerance(
     return best, scores
 
 
+ROBUST_CAP = 3.0
+"""A held-out sample's distance counts at most this many times the candidate's median held-out distance in its robust score."""
+
+
+def robust_rms(distances: np.ndarray) -> float:
+    """``sqrt(mean min(d_i, c)^2)``, ``c = ROBUST_CAP · median d``: the held-out RMS that a few bad samples cannot decide.
+
+    For normal errors a 3-D distance exceeds three times its median with probability about 1e-4,
+    so the cap touches outliers only (a posture whose marker was occluded, a reading taken while
+    the machine still moved).
+    """
+    if not distances.size or not np.all(np.isfinite(distances)):
+        return math.inf
+    cap = ROBUST_CAP * float(np.median(distances))
+    return float(np.sqrt(np.mean(np.minimum(distances, cap) ** 2)))
+
+
 @dataclass(frozen=True)
 class CrossValidation:
     """K-fold cross-validation of candidate fits (parameter sets, priors).
@@ -183,17 +303,26 @@ class CrossValidation:
         folds: K (K = number of samples is leave-one-out).
         seed: the seed of the shuffle that assigns samples to folds.
         results: per candidate: ``label``, ``rms`` and ``max`` (held-out, pooled over every
-            scored sample), ``train_rms`` (mean over folds of the training RMS), ``kept``
-            (parameters per fold), ``tolerances`` (the pruning tolerance of each fold: chosen
-            inside the fold with ``select = cv``), ``distances`` (per-sample held-out length
-            residual, m; 0 for samples not scored).
+            scored sample), ``robust_rms`` (:func:`robust_rms`), ``weighted_rms`` (``sqrt(mean (r/σ)^2)``
+            of the held-out readings), ``train_rms`` (mean over folds of the training RMS),
+            ``kept`` (parameters per fold), ``effective`` (the mean over folds of the effective
+            number of parameters, ``p_eff``: the kept count, less under a prior), ``tolerances``
+            (the pruning tolerance of each fold: chosen inside the fold with ``select = cv``),
+            ``distances`` (per-sample held-out length residual, m; 0 for samples not scored).
         excluded: samples neither trained on nor scored (a robust fit's outliers), or None.
+        session: ``same``, or ``new``: each held-out fold scored as another session's readings
+            (its instrument registered again on it alone, :func:`_held_out_sizes`).
+        repeats: how many shuffles (seeds ``seed``, ``seed + 1``, ...) were pooled
+            (:func:`repeated_cross_validation`); a sample's ``distances`` entry is then the RMS of
+            its held-out distances over the repeats.
     """
 
     folds: int
     seed: int
     results: dict[str, dict[str, Any]]
     excluded: np.ndarray | None = None
+    session: str = "same"
+    repeats: int = 1
 
     @property
     def best(self) -> str:
@@ -212,16 +341,29 @@ def standard_candidates(options: FitOptions) -> dict[str, tuple[str, FitOptions]
     }
 
 
+def _effective_parameters(result: Fit, sigma: np.ndarray) -> float:
+    """``p_eff = m - |W r|^2 / s^2`` of a fit's final estimate (the kept count without a prior)."""
+    final = result.final
+    if not final.values.size or final.residual_variance <= 0.0:
+        return float(final.values.size)
+    weighted = final.residual / sigma[: final.residual.size] if final.residual.size == sigma.size else None
+    if weighted is None:
+        return float(final.values.size)
+    return float(final.residual.size - weighted @ weighted / final.residual_variance)
+
+
 def cross_validation(
     model: MeasurementModel, observed: np.ndarray, sigma: np.ndarray, matrix: np.ndarray, nominal: np.ndarray,
     candidates: dict[str, tuple[str, FitOptions]], folds: int, seed: int = 0, exclude: np.ndarray | None = None, tolerant: bool = False,
+    session: str = "same",
 ) -> CrossValidation:
     """K-fold cross-validation (the module docstring) of each candidate ``name: (label, options)``.
 
     With ``exclude`` (a robust fit's outliers) those samples are neither trained on nor scored
     and the folds are fitted by least squares (see :func:`select_tolerance`). With ``tolerant``
     a candidate that cannot be fitted on some fold scores an infinite RMS (its ``failed`` says
-    why) instead of stopping the cross-validation.
+    why) instead of stopping the cross-validation. With ``session = new`` each held-out fold is
+    scored as a new session's readings (:func:`_held_out_sizes`).
 
     Raises:
         ConfigError: K outside ``[2, samples]``.
@@ -233,36 +375,79 @@ def cross_validation(
     for name, (label, options) in candidates.items():
         trial = replace(options, loss="linear") if exclude is not None else options
         distances = np.zeros(model.sample_count)
-        train, kept, tolerances = [], [], []
+        train, kept, effective, tolerances = [], [], [], []
+        weighted_total, weighted_count = 0.0, 0
         for number, held in enumerate(parts):
+            train_samples = np.setdiff1d(usable, held)
             try:
-                sizes, _, result, training = _held_out_sizes(model, observed, sigma, trial, matrix, nominal, np.setdiff1d(usable, held), held)
+                sizes, weighted, result, training = _held_out_sizes(model, observed, sigma, trial, matrix, nominal, train_samples, held, session)
             except KincalError as exc:
                 message = f"cross-validation fold {number + 1} of {folds} ({label}): {exc.message}"
                 if not tolerant:
                     raise type(exc)(message, exc.where) from exc
-                results[name] = {"label": label, "rms": math.inf, "max": math.inf, "train_rms": math.nan, "kept": kept, "tolerances": tolerances,
+                results[name] = {"label": label, "rms": math.inf, "max": math.inf, "robust_rms": math.inf, "weighted_rms": math.inf,
+                                 "train_rms": math.nan, "kept": kept, "effective": math.nan, "tolerances": tolerances,
                                  "distances": distances, "failed": message}
                 break
             distances[held] = sizes
+            weighted_total += float(weighted @ weighted)
+            weighted_count += weighted.size
             train.append(statistics(training, None)["rms"])
             kept.append(len(result.kept))
+            effective.append(_effective_parameters(result, sigma[model.subset(train_samples)[1]]))
             tolerances.append(result.options.correlation_tolerance)
         if name in results:  # failed on a fold
             continue
         scored = distances[usable]
         results[name] = {
-            "label": label, "rms": float(np.sqrt(np.mean(scored**2))), "max": float(scored.max()),
-            "train_rms": float(np.mean(train)), "kept": kept, "tolerances": tolerances, "distances": distances,
+            "label": label, "rms": float(np.sqrt(np.mean(scored**2))), "max": float(scored.max()), "robust_rms": robust_rms(scored),
+            "weighted_rms": math.sqrt(weighted_total / weighted_count), "train_rms": float(np.mean(train)), "kept": kept,
+            "effective": float(np.mean(effective)), "tolerances": tolerances, "distances": distances,
         }
-    return CrossValidation(folds, seed, results, exclude)
+    return CrossValidation(folds, seed, results, exclude, session)
+
+
+def repeated_cross_validation(
+    model: MeasurementModel, observed: np.ndarray, sigma: np.ndarray, matrix: np.ndarray, nominal: np.ndarray,
+    candidates: dict[str, tuple[str, FitOptions]], folds: int, seed: int, repeats: int, exclude: np.ndarray | None = None,
+    session: str = "same",
+) -> CrossValidation:
+    """:func:`cross_validation` with ``repeats`` shuffles (seeds ``seed + r``), pooled: less hostage to one assignment of folds.
+
+    Per candidate and sample the held-out distance is the RMS over the repeats, ``rms`` and
+    ``robust_rms`` are of those, ``weighted_rms`` the RMS of every repeat's, and ``kept``,
+    ``effective`` and ``tolerances`` gather every fold. A candidate that fails on a fold of any
+    repeat scores infinity.
+    """
+    runs = [cross_validation(model, observed, sigma, matrix, nominal, candidates, folds, seed + r, exclude, tolerant=True, session=session)
+            for r in range(repeats)]
+    usable = _usable(model, exclude)
+    results: dict[str, dict[str, Any]] = {}
+    for name in candidates:
+        entries = [run.results[name] for run in runs]
+        failed = next((e for e in entries if not math.isfinite(e["rms"])), None)
+        if failed is not None:
+            results[name] = failed
+            continue
+        distances = np.sqrt(np.mean([e["distances"] ** 2 for e in entries], axis=0))
+        scored = distances[usable]
+        results[name] = {
+            "label": entries[0]["label"], "rms": float(np.sqrt(np.mean(scored**2))), "max": float(max(e["max"] for e in entries)),
+            "robust_rms": robust_rms(scored), "weighted_rms": math.sqrt(float(np.mean([e["weighted_rms"] ** 2 for e in entries]))),
+            "train_rms": float(np.mean([e["train_rms"] for e in entries])), "kept": [k for e in entries for k in e["kept"]],
+            "effective": float(np.mean([e["effective"] for e in entries])), "tolerances": [t for e in entries for t in e["tolerances"]],
+            "distances": distances,
+        }
+    return CrossValidation(folds, seed, results, exclude, session, repeats)
 
 
 AUTO_READINGS_PER_PARAMETER = 5
 """``parameters: auto`` chooses by cross-validation when the readings are fewer than this many per kept parameter."""
-AUTO_PRIOR_SCALES = (1.0, 3.0, 10.0)
+AUTO_PRIOR_SCALES = (1.0, 3.0, 10.0, 30.0)
 AUTO_FOLDS = 5
 AUTO_SEED = 2
+AUTO_REPEATS = 3
+"""``parameters: auto`` pools this many shuffles of its folds (seeds 2, 3, 4)."""
 
 
 @dataclass(frozen=True)
@@ -273,11 +458,16 @@ class ModelChoice:
         rule: the rule, in words.
         chosen: the label of the chosen fit.
         cross_validation: the cross-validation that chose it (readings few), or None (plenty: full geometry).
+        best: the label of the candidate with the smallest robust score (the chosen one is the
+            simplest within one standard error of it), or None.
+        threshold: the robust score (m) within which a simpler candidate is preferred, or None.
     """
 
     rule: str
     chosen: str
     cross_validation: CrossValidation | None = None
+    best: str | None = None
+    threshold: float | None = None
 
 
 def auto_candidates(options: FitOptions) -> dict[str, tuple[str, FitOptions]]:
@@ -289,18 +479,59 @@ def auto_candidates(options: FitOptions) -> dict[str, tuple[str, FitOptions]]:
     return out
 
 
+def one_standard_error(cv: CrossValidation) -> tuple[str, str, float]:
+    """The simplest candidate whose robust held-out score is within one standard error of the best's.
+
+    With ``q_k,i = min(d_k,i, c_k)^2`` each candidate's capped squared held-out distances
+    (:func:`robust_rms`), the best ``b`` minimises ``mean q_k``; the standard error of a
+    candidate's difference to it is ``sd(q_k - q_b) / sqrt(n)`` over the ``n`` scored samples
+    (paired: the same folds). Among the candidates with ``mean q_k <= mean q_b + SE_k`` the one
+    with the fewest effective parameters (``effective``, mean over folds) is chosen: the
+    difference in favour of a larger model is then within what another draw of the same
+    postures could undo, and a simpler model moves less on another day.
+
+    Returns:
+        The chosen candidate's name, the best one's, and the best one's robust score (m).
+    """
+    usable = _usable_mask(cv)
+    capped = {}
+    for name, entry in cv.results.items():
+        if not math.isfinite(entry["rms"]):
+            continue
+        d = entry["distances"][usable]
+        capped[name] = np.minimum(d, ROBUST_CAP * float(np.median(d))) ** 2
+    best = min(capped, key=lambda name: float(np.mean(capped[name])))
+    n = int(usable.sum())
+    within = []
+    for name, q in capped.items():
+        difference = q - capped[best]
+        standard_error = float(np.std(difference, ddof=1)) / math.sqrt(n) if n > 1 else 0.0
+        if float(np.mean(difference)) <= standard_error:
+            within.append(name)
+    chosen = min(within, key=lambda name: (cv.results[name]["effective"], list(cv.results).index(name)))
+    return chosen, best, math.sqrt(float(np.mean(capped[best])))
+
+
+def _usable_mask(cv: CrossValidation) -> np.ndarray:
+    count = next(iter(cv.results.values()))["distances"].size
+    return np.ones(count, dtype=bool) if cv.excluded is None else ~cv.excluded
+
+
 def choose_parameters(
     model: MeasurementModel, observed: np.ndarray, sigma: np.ndarray, options: FitOptions, matrix: np.ndarray, nominal: np.ndarray,
     hints: dict[str, str] | None = None,
 ) -> tuple[FitOptions, ModelChoice, Fit | None]:
-    """``parameters: auto``: the full geometry, unless the readings are few; then the fit that predicts best.
+    """``parameters: auto``: the full geometry, unless the readings are few; then the fit expected to predict another session best.
 
     The rule: with ``n`` readings and ``p`` parameters kept by the full fit, ``n >= 5 p`` keeps the
     full geometry (plenty of readings: nothing is lost); otherwise registration only, joint
-    offsets, full geometry and the full geometry with the tolerance prior at scales 1, 3 and 10
-    are compared by 5-fold cross-validation (pooled held-out RMS per sample; a robust loss's
-    outliers of the full fit are neither trained on nor scored) and the best is chosen (the
-    simpler of equals).
+    offsets, full geometry and the full geometry with the tolerance prior at the scales of
+    :data:`AUTO_PRIOR_SCALES` are compared by 5-fold cross-validation (3 shuffles pooled,
+    :func:`repeated_cross_validation`) whose held-out fold is scored as a new session (its instrument registered again on it alone; same-session folds
+    when the folds are too small for that), each by its robust held-out score
+    (:func:`robust_rms`), and the simplest within one standard error of the best is chosen
+    (:func:`one_standard_error`). A robust loss's outliers of the full fit are neither trained
+    on nor scored.
 
     Returns:
         The chosen options, the choice, and the full fit when it is the chosen one (else None).
@@ -310,17 +541,28 @@ def choose_parameters(
     kept = len(full.kept)
     rule = f"{len(observed)} readings for {kept} parameters of the full geometry"
     if len(observed) >= AUTO_READINGS_PER_PARAMETER * kept:
-        return full_options, ModelChoice(f"{rule} (at least {AUTO_READINGS_PER_PARAMETER} each): full geometry", PARAMETER_SET_LABELS["full"]), full
+        return full_options, ModelChoice(f"{rule}, at least {AUTO_READINGS_PER_PARAMETER} each", PARAMETER_SET_LABELS["full"]), full
     exclude = None if options.loss == "linear" or full.inliers.all() else ~full.inliers
     folds = min(AUTO_FOLDS, model.sample_count - (0 if exclude is None else int(exclude.sum())))
     candidates = auto_candidates(options)
-    cv = cross_validation(model, observed, sigma, matrix, nominal, candidates, folds, AUTO_SEED, exclude, tolerant=True)
-    best = cv.best
-    if not math.isfinite(cv.results[best]["rms"]):
-        raise IdentifiabilityError(f"parameters: auto: no candidate could be fitted on every fold ({cv.results[best]['failed']}); choose the parameters")
-    label, chosen = candidates[best]
+    has_instrument = model.n_machine < len(model.parameters)
+    session = "new" if has_instrument else "same"
+    cv = repeated_cross_validation(model, observed, sigma, matrix, nominal, candidates, folds, AUTO_SEED, AUTO_REPEATS, exclude, session)
+    if session == "new" and not any(math.isfinite(entry["rms"]) for entry in cv.results.values()):
+        session = "same"  # folds too small to register the instrument on
+        cv = repeated_cross_validation(model, observed, sigma, matrix, nominal, candidates, folds, AUTO_SEED, AUTO_REPEATS, exclude)
+    if not any(math.isfinite(entry["rms"]) for entry in cv.results.values()):
+        failed = next(iter(cv.results.values()))["failed"]
+        raise IdentifiabilityError(f"parameters: auto: no candidate could be fitted on every fold ({failed}); choose the parameters")
+    chosen_name, best, threshold = one_standard_error(cv)
+    label, chosen = candidates[chosen_name]
+    scoring = (f"{AUTO_REPEATS} shuffles, each held-out fold scored as a new session" if session == "new"
+               else f"{AUTO_REPEATS} shuffles, held-out folds of the same session")
+    why = (f"the best robust held-out score" if chosen_name == best else
+           f"the simplest within one standard error of the best ({candidates[best][0]}, {threshold * 1e6:.4g} µm)")
     return (
         chosen,
-        ModelChoice(f"{rule} (fewer than {AUTO_READINGS_PER_PARAMETER} each): chosen by {folds}-fold cross-validation", label, cv),
-        full if best == "full" else None,
+        ModelChoice(f"{rule}, fewer than {AUTO_READINGS_PER_PARAMETER} each: {folds}-fold cross-validation, {scoring}; {why}", label, cv,
+                    candidates[best][0], threshold),
+        full if chosen_name == "full" else None,
     )

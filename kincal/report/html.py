@@ -105,16 +105,24 @@ def _largest(*values: Any) -> float:
     return max(numbers, default=0.0)
 
 
+def _validations(residuals: dict[str, Any]) -> list[dict[str, Any]]:
+    """``residuals.validation``: a list of held-out sets (a single mapping in documents before schema version 3)."""
+    validation = residuals.get("validation")
+    if isinstance(validation, dict):
+        return [validation]
+    return [v for v in validation if isinstance(v, dict)] if isinstance(validation, list) else []
+
+
 def _residual_rows(residuals: dict[str, Any]) -> dict[str, Any]:
     """The rows of the residual table, all lengths in one unit."""
     sets = []
     training = residuals.get("training")
     if isinstance(training, dict):
         sets.append(("training", training))
-    validation = residuals.get("validation")
-    if isinstance(validation, dict):
+    for validation in _validations(residuals):
         source = validation.get("source")
-        sets.append((f"held-out ({source})" if source else "held-out", validation))
+        session = {"new": ", another session", "same": ", same session"}.get(validation.get("session"), "")
+        sets.append((f"held-out ({source}{session})" if source else f"held-out{session}", validation))
     stats = [(label, s.get("before") or {}, s.get("after") or {}) for label, s in sets]
     largest = _largest(*(st.get(k) for _, b, a in stats for st in (b, a) for k in ("rms", "max")))
     scale, unit = length_unit(largest)
@@ -383,7 +391,7 @@ def _summary(document: dict[str, Any]) -> dict[str, Any]:
     rejection = fit.get("rejection") if isinstance(fit.get("rejection"), dict) else None
     serial = document.get("serial") if isinstance(document.get("serial"), dict) else {}
     residuals = document.get("residuals") or {}
-    validation = residuals.get("validation") if isinstance(residuals.get("validation"), dict) else {}
+    validations = _validations(residuals)
     kept = document.get("kept")
     robust = fit.get("loss") not in (None, "linear")
     eij_text = None
@@ -394,7 +402,7 @@ def _summary(document: dict[str, Any]) -> dict[str, Any]:
     return {
         "command": document.get("command"), "experiment": document.get("experiment"),
         "urdf": serial.get("urdf"), "measurements": serial.get("measurements"),
-        "validation": validation.get("source") or validation.get("file"),
+        "validation": ", ".join(str(v.get("source") or v.get("file")) for v in validations) or None,
         "simulated": document.get("simulated"),
         "readings": document.get("measurement_count"), "samples": document.get("sample_count"),
         "setups": len(document.get("setups") or []),
@@ -413,7 +421,20 @@ def _summary(document: dict[str, Any]) -> dict[str, Any]:
         "condition_number": _fmt(document.get("condition_number"), 4) if _number(document.get("condition_number")) is not None else None,
         "eij": eij_text,
         "rejected": sum(1 for s in document.get("samples") or [] if isinstance(s, dict) and s.get("rejected")),
+        "choice": _choice(fit.get("choice")),
+        "held_out": [{"source": v.get("source"), "session": v.get("session"), "coverage": _fmt(100.0 * v["coverage"], 3)}
+                     for v in validations if _number(v.get("coverage")) is not None],
     }
+
+
+def _choice(choice: Any) -> dict[str, Any] | None:
+    """``fit.choice`` for the summary: the rule in words and each candidate's robust held-out score (in one unit)."""
+    if not isinstance(choice, dict):
+        return None
+    scores = choice.get("robust_scores") or choice.get("scores") or {}
+    scale, unit = length_unit(_largest(*scores.values()))
+    return {"chosen": choice.get("chosen"), "rule": choice.get("rule"), "unit": unit,
+            "scores": [{"label": label, "score": _scaled(score, scale), "chosen": label == choice.get("chosen")} for label, score in scores.items()]}
 
 
 def report_context(document: dict) -> dict[str, Any]:

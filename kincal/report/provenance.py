@@ -44,7 +44,7 @@ def input_files(result: Identification) -> list[tuple[str, Path]]:
             candidates.append((f"postures {entry.label}", entry.postures.measurements.path))
         elif not experiment.simulated:
             candidates.append((f"measurements {entry.label}", entry.measurements))
-    candidates += [(f"held-out {label}", path) for label, path in result.validation_files.items()]
+    candidates += [(f"held-out {label}", path) for validation in result.validations for label, path in validation.files.items()]
     found, seen = [], set()
     for role, path in candidates:
         if path is None or not Path(path).is_file():

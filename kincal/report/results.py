@@ -18,14 +18,14 @@ from kincal.files.output_files import write_output
 from kincal.identification.experiment import Experiment
 from kincal.identification.pipeline import Identification, fit_label
 from kincal.identification.pruning import PruningResult
-from kincal.identification.validation import CrossValidation, Evaluation, ModelChoice
+from kincal.identification.validation import CrossValidation, Evaluation, ModelChoice, Validation
 from kincal.report.diagnostics import setup_diagnostics, singular_values
 from kincal.report.provenance import provenance
 from kincal.model.parameters import Parameter
 from kincal.report.units import parameter_display
 
 SCHEMA = "kincal-results"
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 RESULTS_MARKER = f' "schema": "{SCHEMA}",'
 """The second line of every results.json kincal writes (``json.dumps(indent=1)``: one space of indent)."""
 
@@ -65,8 +65,23 @@ def _evaluation(evaluation: Evaluation) -> dict[str, Any]:
     return {"before": evaluation.before, "after": evaluation.after}
 
 
+def _validation(validation: Validation) -> dict[str, Any]:
+    """One ``residuals.validation[]`` entry: source, session, before and after, the predicted sigma and its coverage, per sample."""
+    evaluation = validation.evaluation
+    entry: dict[str, Any] = {"source": validation.source, "session": validation.session, **_evaluation(evaluation),
+                             "registered": [validation.model.parameters[j].name for j in validation.registered]}
+    if evaluation.prediction_sigma is not None:
+        entry["prediction_sigma_rms"] = float(np.sqrt(np.mean(evaluation.prediction_sigma**2)))
+        entry["coverage"] = evaluation.coverage
+        entry["samples"] = [
+            {"sample": i, "before": float(b), "after": float(a), "predicted_sigma": float(s)}
+            for i, (b, a, s) in enumerate(zip(evaluation.distances_before, evaluation.distances_after, evaluation.prediction_sigma))
+        ]
+    return entry
+
+
 def _cross_validation(cv: CrossValidation) -> dict[str, Any]:
-    return {"folds": cv.folds, "seed": cv.seed,
+    return {"folds": cv.folds, "seed": cv.seed, "session": cv.session,
             "results": {name: {k: v for k, v in entry.items() if k != "distances"} for name, entry in cv.results.items()}}
 
 
@@ -80,8 +95,11 @@ def _rejection(rejection: dict[str, float] | None) -> dict[str, Any] | None:
 
 def _choice(choice: ModelChoice) -> dict[str, Any]:
     """``fit.choice``: what ``parameters: auto`` chose; ``scores`` the cross-validated held-out RMS of each candidate (m)."""
-    scores = None if choice.cross_validation is None else {e["label"]: e["rms"] for e in choice.cross_validation.results.values()}
-    return {"rule": choice.rule, "chosen": choice.chosen, "scores": scores}
+    cv = choice.cross_validation
+    scores = None if cv is None else {e["label"]: e["rms"] for e in cv.results.values()}
+    robust = None if cv is None else {e["label"]: e["robust_rms"] for e in cv.results.values()}
+    return {"rule": choice.rule, "chosen": choice.chosen, "scores": scores, "robust_scores": robust, "best": choice.best,
+            "threshold": choice.threshold, "session": None if cv is None else cv.session}
 
 
 def error_source_entries(experiment: Experiment, pruning: PruningResult, kept_values: Callable[[int, Parameter], dict[str, Any]]) -> list[dict[str, Any]]:
@@ -175,15 +193,8 @@ def results_document(result: Identification, command: str, serial: dict[str, Any
         interpolation = {"max_abs": error.max_abs, "max_relative": error.max_relative, "control_poses": error.control_poses}
     options = result.options
     residuals: dict[str, Any] = {"training": _evaluation(result.training)}
-    if result.validation is not None:
-        validation = result.validation
-        residuals["validation"] = {"source": result.validation_source, **_evaluation(validation)}
-        if validation.prediction_sigma is not None:
-            residuals["validation"]["prediction_sigma_rms"] = float(np.sqrt(np.mean(validation.prediction_sigma**2)))
-            residuals["validation"]["samples"] = [
-                {"sample": i, "before": float(b), "after": float(a), "predicted_sigma": float(s)}
-                for i, (b, a, s) in enumerate(zip(validation.distances_before, validation.distances_after, validation.prediction_sigma))
-            ]
+    if result.validations:
+        residuals["validation"] = [_validation(v) for v in result.validations]
     if result.cross_validation is not None:
         residuals["cross_validation"] = _cross_validation(result.cross_validation)
     setups, samples = _setups(result)
@@ -326,8 +337,13 @@ def residual_lines(result: Identification) -> list[str]:
     if result.rejected_samples.size:
         lines.append(f"rejected by the {result.options.loss} loss: {result.rejected_samples.size} samples "
                      f"({', '.join(_sample_label(result, k) for k in result.rejected_samples[:10])}{', ...' if result.rejected_samples.size > 10 else ''})")
-    if result.validation is not None:
-        lines.append(stats(f"held-out {result.validation_source}", result.validation))
+    for validation in result.validations:
+        session = "another session, instrument registered again" if validation.session == "new" else "same session"
+        line = stats(f"held-out {validation.source} ({session})", validation.evaluation)
+        if validation.evaluation.coverage is not None:
+            line += (f"; predicted sigma RMS {np.sqrt(np.mean(validation.evaluation.prediction_sigma**2)) * 1e6:.4g}, "
+                     f"{validation.evaluation.coverage:.0%} of coordinates within 1 sigma")
+        lines.append(line)
     if result.cross_validation is not None:
         cv = result.cross_validation
         lines.append(f"cross-validation ({cv.folds}-fold, seed {cv.seed}), held-out RMS (µm): "

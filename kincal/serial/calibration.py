@@ -32,7 +32,7 @@ import numpy as np
 
 from kincal.errors import ConfigError, IdentifiabilityError, MachineDefinitionError, MeasurementFileError
 from kincal.files.joint_csv import reads_poses
-from kincal.identification.experiment import Experiment, experiment_from_document, postures_entry
+from kincal.identification.experiment import Experiment, SetupEntry, experiment_from_document, postures_entry
 from kincal.identification.fit import candidate_columns
 from kincal.identification.measurement_model import MeasurementModel, SetupModel
 from kincal.identification.options import FitOptions
@@ -141,11 +141,13 @@ class SerialCalibration:
     @property
     def residuals(self) -> dict[str, Any]:
         """Residual statistics, m (rad for angles): ``before`` (registration only) and ``after`` on the
-        training postures (``rms``, ``max``, ``count``, ...), and ``validation`` (the same) with held-out postures."""
+        training postures (``rms``, ``max``, ``count``, ...), and ``validation``: per held-out set in the order given
+        (``validate``, then ``validate_new_session``), the same with its ``session`` (``same`` or ``new``)."""
         result = self.identification
         out: dict[str, Any] = {"before": result.training.before, "after": result.training.after}
-        if result.validation is not None:
-            out["validation"] = {"before": result.validation.before, "after": result.validation.after}
+        if result.validations:
+            out["validation"] = [{"session": v.session, "before": v.evaluation.before, "after": v.evaluation.after}
+                                 for v in result.validations]
         return out
 
     def frames(self) -> tuple[np.ndarray, np.ndarray]:
@@ -290,10 +292,39 @@ def identifiable(experiment: Experiment, kinematics: Kinematics, setup: SetupMod
     }
 
 
+def _as_list(items: Any) -> list[Any]:
+    """None, one held-out set, or a list of them."""
+    if items is None:
+        return []
+    return list(items) if isinstance(items, list) else [items]
+
+
+def held_out_postures(
+    item: Any, session: str, machine: Machine, entry: SetupEntry, measurements: Path, joint_names: Sequence[str] | None,
+    options: SerialOptions, where: Path,
+) -> HeldOut:
+    """One held-out postures file (or table, or pair of arrays) as a :class:`HeldOut` of ``session``.
+
+    Raises:
+        MeasurementFileError: other reading columns than the training file's.
+    """
+    held_joints, held_readings = item if isinstance(item, tuple) else (item, None)
+    validate_file = postures_file(held_joints, held_readings, machine.actuated, joint_names, name="held_out.csv")
+    if reads_poses(validate_file) != reads_poses(measurements):
+        raise MeasurementFileError(
+            f"the held-out file {validate_file} has other reading columns than the training file {measurements} "
+            "(positions x,y,z or poses x,y,z,qx,qy,qz,qw: give both the same)"
+        )
+    flag = "--validate" if session == "same" else "--validate-new-session"
+    block = _postures_block("held_out", validate_file, options)
+    held = postures_entry(entry.instrument, INSTRUMENT_LABEL, entry.error_label, block, f"{flag} {validate_file}", machine, where)
+    return HeldOut(str(validate_file) if not is_temporary(validate_file) else "held-out arrays", [held], [None], session)
+
+
 def calibrate(
     urdf: str | Path, joints: Any, readings: Any = None, tip: str | None = None, options: SerialOptions | None = None, *,
-    joint_names: Sequence[str] | None = None, validate: Any = None, registry: Registry | None = None, where: Path | None = None,
-    kinematics: Kinematics | None = None,
+    joint_names: Sequence[str] | None = None, validate: Any = None, validate_new_session: Any = None, registry: Registry | None = None,
+    where: Path | None = None, kinematics: Kinematics | None = None,
 ) -> SerialCalibration:
     """Calibrate a serial robot (the module docstring): from files, or from arrays in a notebook.
 
@@ -318,8 +349,12 @@ def calibrate(
         tip: the link carrying the target (default: the end of the URDF's longest chain).
         options: the options (default: :class:`SerialOptions`).
         joint_names: the joint of each column of an array ``joints``.
-        validate: held-out postures of the same robot and instrument set-up: a CSV path, a table
-            like ``joints``, or a pair ``(joints, readings)``.
+        validate: held-out postures of the same robot, measured in the same session (the
+            instrument and target not moved since the training postures): a CSV path, a table like
+            ``joints``, a pair ``(joints, readings)``, or a list of those.
+        validate_new_session: held-out postures of another session (the tracker or motion capture
+            re-positioned, the target re-mounted): the same forms; each is scored with the
+            instrument registered again on its own postures, the calibrated robot held fixed.
         registry: the plugin registry (default: the default plugins).
         where: the experiment's file name, for messages (default ``experiment.yaml`` beside the CSV).
         kinematics: the kinematics of an earlier calibration of the same URDF and tip, to reuse
@@ -348,18 +383,8 @@ def calibrate(
     experiment = experiment_from_document(document, where, registry)
     entry = experiment.setups[0]
     check_target_moves(entry.postures, options.noise)
-    held_out = None
-    if validate is not None:
-        held_joints, held_readings = validate if isinstance(validate, tuple) else (validate, None)
-        validate_file = postures_file(held_joints, held_readings, machine.actuated, joint_names, name="held_out.csv")
-        if reads_poses(validate_file) != reads_poses(measurements):
-            raise MeasurementFileError(
-                f"the held-out file {validate_file} has other reading columns than the training file {measurements} "
-                "(positions x,y,z or poses x,y,z,qx,qy,qz,qw: give both the same)"
-            )
-        block = _postures_block("held_out", validate_file, options)
-        held = postures_entry(entry.instrument, INSTRUMENT_LABEL, entry.error_label, block, f"--validate {validate_file}", machine, where)
-        held_out = HeldOut(str(validate_file) if not is_temporary(validate_file) else "held-out arrays", [held], [None])
+    held_outs = [held_out_postures(item, session, machine, entry, measurements, joint_names, options, where)
+                 for session, items in (("same", validate), ("new", validate_new_session)) for item in _as_list(items)]
     kinematics = kinematics or Kinematics(machine)
     registered = register([setup_model(experiment, kinematics, entry)], entry.readings.reshape(-1))[0]
     counts = identifiable(experiment, kinematics, registered)
@@ -370,7 +395,7 @@ def calibrate(
             f"{entry.setup.samples} postures give {readings_count} readings, fewer than the {counts['generic']} parameters of the "
             f"'{'full' if experiment.fit.parameters == 'auto' else experiment.fit.parameters}' model need; measure at least {needed} postures (three times as many, well spread, is better)"
         )
-    result = identify(experiment, kinematics=kinematics, held_out=held_out)
+    result = identify(experiment, kinematics=kinematics, held_out=held_outs)
     counts["kept"] = len(result.pruning.kept)
     if counts["kept"] < counts["generic"] and result.selection is None:
         result.warnings.append(
