@@ -11,27 +11,12 @@ import io
 import math
 from typing import Any
 
-MM_THRESHOLD = 1e-3
-"""Lengths are shown in µm while the largest is below this (m), in mm from there on."""
+from kincal.report.units import length_unit
 
 BEFORE_COLOUR = "#b0b0b0"
 AFTER_COLOUR = "#1f5fa8"
 REJECTED_COLOUR = "#d62728"
 BOUNDARY_COLOUR = "#888888"
-
-
-def length_unit(largest: float | None) -> tuple[float, str]:
-    """The scale and label for lengths whose largest magnitude is ``largest`` (m).
-
-    Args:
-        largest: the largest magnitude to be shown (m); None or not finite counts as 0.
-
-    Returns:
-        ``(1e6, "µm")`` below :data:`MM_THRESHOLD`, else ``(1e3, "mm")``: ``shown = value · scale``.
-    """
-    if largest is None or not math.isfinite(largest) or abs(largest) < MM_THRESHOLD:
-        return 1e6, "µm"
-    return 1e3, "mm"
 
 
 def _length(value: Any) -> float:

@@ -20,6 +20,23 @@ VARIABLE_DISPLAY = {"m": (1.0, "m"), "rad": (180.0 / math.pi, "deg")}
 """How the variable ``x`` of an EF coefficient is shown: per metre, per degree."""
 SUPERSCRIPTS = {1: "", 2: "²", 3: "³"}
 
+MM_THRESHOLD = 1e-3
+"""Lengths are shown in µm while the largest is below this (m), in mm from there on."""
+
+
+def length_unit(largest: float | None) -> tuple[float, str]:
+    """The scale and label for lengths whose largest magnitude is ``largest`` (m).
+
+    Args:
+        largest: the largest magnitude to be shown (m); None or not finite counts as 0.
+
+    Returns:
+        ``(1e6, "µm")`` below :data:`MM_THRESHOLD`, else ``(1e3, "mm")``: ``shown = value · scale``.
+    """
+    if largest is None or not math.isfinite(largest) or abs(largest) < MM_THRESHOLD:
+        return 1e6, "µm"
+    return 1e3, "mm"
+
 
 def unit_display(unit: str) -> tuple[float, str]:
     """The scale from a value in the SI ``unit`` to the unit a person reads, and that unit's label.
