@@ -190,7 +190,7 @@ def test_pkm_report_has_every_section_in_order_and_no_optional_one(pkm_page):
 def test_pkm_report_shows_parameters_in_display_units(pkm_page):
     # index, name, source, value, sigma, unit, tolerance, true, flags
     assert row_cells(pkm_page, "left_ground_axial")[2:] == ["machine", "50", "0.022", "µm", "70", "50", ""]
-    assert row_cells(pkm_page, "left_ground_y")[-1] == "within 2σ of 0"  # 0.12 ± 0.31 µm
+    assert row_cells(pkm_page, "left_ground_y")[-1] == "not significant"  # 0.12 ± 0.31 µm
     assert row_cells(pkm_page, "back_torsion")[3:6] == ["0.05", "7.45e-8", "deg"]
     assert row_cells(pkm_page, "bb_scale")[3:7] == ["2", "0.1", "ppm", "5"]
     correlated = row_cells(pkm_page, "left_ground_z")

@@ -191,9 +191,10 @@ def test_the_parameters_table_and_its_flags_follow_results_json(paper):
         row = next(r for r in page.sections["parameters"]["tables"][0] if len(r) > 1 and r[1] == entry["name"])
         scale = {"m": 1e6, "rad": 180 / math.pi}[entry["unit"]]
         assert near(row[3], entry["identified"], scale) and near(row[7], entry["true"], scale)
-        flags = row[8]
-        assert ("within 2σ of 0" in flags) == (abs(entry["identified"]) <= 2 * entry["sigma"])
-        assert ("beyond tolerance" in flags) == (abs(entry["identified"]) > entry["tolerance"])
+        flags, value, sigma = row[8], abs(entry["identified"]), entry["sigma"]
+        assert ("not significant" in flags) == (value <= 2 * sigma) == (entry["significant"] is False)
+        assert ("beyond tolerance" in flags) == (entry["source"] == "machine" and value - 2 * sigma > entry["tolerance"])
+        assert flags == " ".join(entry["flags"])
     assert page.row("parameters", "33")[8] == ""  # back_torsion 0.05° is identified, within its 0.06° tolerance
 
 

@@ -11,6 +11,7 @@ import io
 import math
 from typing import Any
 
+from kincal.report.headline import BEYOND_TOLERANCE, NOT_SIGNIFICANT, entry_flags
 from kincal.report.units import length_unit
 
 BEFORE_COLOUR = "#b0b0b0"
@@ -304,8 +305,8 @@ def identified_png(document: dict) -> bytes | None:
 
     Every value is divided by the parameter's tolerance, so that lengths, angles and ratios share
     one axis (1: at the tolerance, the dotted lines). Blue dots with bars: identified ± 2 sigma;
-    black crosses: the simulated true value; a red dot: beyond its tolerance; an open dot: within
-    two sigma of zero (not significantly different from zero).
+    black crosses: the simulated true value; a red dot: flagged beyond tolerance, an open dot: flagged
+    not significant (:mod:`kincal.report.headline`: ``|v| - 2σ > tolerance``, ``|v| <= 2σ``).
 
     Returns:
         The PNG's bytes, or None when no parameter was kept.
@@ -325,16 +326,17 @@ def identified_png(document: dict) -> bytes | None:
     for level in (-1.0, 1.0):
         axis.axhline(level, color="k", linestyle=":", linewidth=0.9)
     axis.errorbar(x, value, yerr=[2 * s for s in sigma], fmt="none", ecolor=AFTER_COLOUR, elinewidth=1.2, capsize=3, zorder=2)
-    beyond = [abs(v) > 1.0 for v in value]
-    null = [abs(v) <= 2 * s for v, s in zip(value, sigma)]
+    flags = [entry_flags(e)[1] for e in entries]
+    beyond = [BEYOND_TOLERANCE in f for f in flags]
+    null = [NOT_SIGNIFICANT in f for f in flags]
     plain = [i for i in x if not beyond[i] and not null[i]]
     axis.scatter([x[i] for i in plain], [value[i] for i in plain], s=28, color=AFTER_COLOUR, zorder=3, label="identified ± 2σ")
     if any(null):
         axis.scatter([i for i in x if null[i]], [value[i] for i in x if null[i]], s=28, facecolors="white", edgecolors=AFTER_COLOUR,
-                     zorder=3, label="within 2σ of zero")
+                     zorder=3, label="not significant (within 2σ of zero)")
     if any(beyond):
         axis.scatter([i for i in x if beyond[i]], [value[i] for i in x if beyond[i]], s=34, color=REJECTED_COLOUR, zorder=4,
-                     label="beyond its tolerance")
+                     label="beyond tolerance (|value| − 2σ > tolerance)")
     if any(math.isfinite(t) for t in truth):
         axis.scatter([i for i in x if math.isfinite(truth[i])], [t for t in truth if math.isfinite(t)], s=46, marker="x",
                      color="k", linewidths=1.3, zorder=5, label="true (simulated)")

@@ -32,6 +32,7 @@ from kincal.report.figures import (
     setup_groups,
     singular_values_png,
 )
+from kincal.report.headline import entry_flags, is_registration
 from kincal.report.units import unit_display
 
 REPORT_MARKER = "<!-- written by kincal: calibration report -->"
@@ -189,9 +190,10 @@ def _merged(merged: Any) -> str:
 
 
 def _parameters(document: dict[str, Any]) -> dict[str, Any]:
+    """The identified parameters: the machine's rows, each instrument's registration apart (``registration``), and the pruned ones."""
     sources = [e for e in document.get("error_sources") or [] if isinstance(e, dict)]
     show_true = any("true" in e for e in sources)
-    kept, pruned = [], []
+    kept, pruned, registration = [], [], {}
     for entry in sources:
         status = entry.get("status", "")
         if status == "kept":
@@ -199,29 +201,25 @@ def _parameters(document: dict[str, Any]) -> dict[str, Any]:
             sigma, _ = entry_display(entry, _number(entry.get("sigma")))
             tolerance, _ = entry_display(entry, _number(entry.get("tolerance")))
             true, _ = entry_display(entry, _number(entry.get("true")))
-            kept.append({
+            row = {
                 "index": entry.get("index", ""), "name": entry.get("name", "?"), "source": entry.get("source", "–"),
                 "value": _fmt(value), "sigma": _fmt(sigma, 3), "unit": label, "tolerance": _fmt(tolerance, 3),
                 "true": _fmt(true), "meaning": entry.get("meaning") or "", "preferred": bool(entry.get("preferred")),
-                "flags": parameter_flags(entry),
-            })
+                "flags": entry_flags(entry)[1],
+            }
+            if is_registration(entry):
+                registration.setdefault(str(entry.get("source")), []).append(row)
+            else:
+                kept.append(row)
         elif status:  # unobservable, correlated, excluded, or any later status
             pruned.append({
                 "index": entry.get("index", ""), "name": entry.get("name", "?"), "status": status,
                 "reason": entry.get("reason") or "", "merged_into": _merged(entry.get("merged_into")),
             })
-    return {"kept": kept, "pruned": pruned, "show_true": show_true, "total": len(sources)}
-
-
-def parameter_flags(entry: dict[str, Any]) -> list[str]:
-    """The flags of a kept parameter: ``beyond tolerance`` when ``|value| > tolerance``, ``within 2σ of 0`` when ``|value| <= 2 σ``."""
-    value, sigma, tolerance = (_number(entry.get(key)) for key in ("identified", "sigma", "tolerance"))
-    flags = []
-    if value is not None and tolerance is not None and tolerance > 0 and abs(value) > tolerance:
-        flags.append("beyond tolerance")
-    if value is not None and sigma is not None and abs(value) <= 2 * sigma:
-        flags.append("within 2σ of 0")
-    return flags
+    groups = [{"label": label, "rows": rows} for label, rows in registration.items()]
+    preferred = any(row["preferred"] for row in kept + [r for g in groups for r in g["rows"]])
+    return {"kept": kept, "registration": groups, "any": bool(kept or groups), "preferred": preferred, "pruned": pruned,
+            "show_true": show_true, "total": len(sources)}
 
 
 def _png(data: bytes | None) -> str | None:
@@ -464,8 +462,8 @@ def report_html(document: dict) -> str:
     summary, warnings (the recommendations the terminal prints), residuals before and after
     calibration, cross-validation, the per-sample residual figure, the residual histogram,
     set-ups, per-axis residuals (position instruments), the ISO 230-4 table and a radial-error
-    plot per circle (ball bars), identified parameters with their flags and the identified-value
-    figure (with the true values of a simulation), pruned parameters, the singular values of
+    plot per circle (ball bars), identified parameters with their flags (the machine's, then each
+    instrument's registration) and the identified-value figure (with the true values of a simulation), pruned parameters, the singular values of
     ``M``, the compensation (``kincal compensate --report``), the serial chain, timings and the
     provenance. Figures are inlined as base64 PNGs; every string from the document is escaped.
 

@@ -20,6 +20,7 @@ from kincal.identification.pipeline import Identification, fit_label
 from kincal.identification.pruning import PruningResult
 from kincal.identification.validation import CrossValidation, Evaluation, ModelChoice
 from kincal.report.diagnostics import setup_diagnostics, singular_values
+from kincal.report.headline import parameter_flags
 from kincal.report.provenance import provenance
 from kincal.model.parameters import Parameter
 from kincal.report.units import parameter_display
@@ -127,6 +128,8 @@ def _error_sources(result: Identification) -> list[dict[str, Any]]:
     if result.true_values is not None:
         for entry, true in zip(entries, result.true_values):
             entry["true"] = float(true)
+    for entry in entries:
+        entry["significant"], entry["flags"] = parameter_flags(entry)
     return entries
 
 
