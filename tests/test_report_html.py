@@ -178,7 +178,7 @@ def test_display_converts_si_to_the_units_a_person_reads(value, unit, expected):
 
 
 def test_pkm_report_has_every_section_in_order_and_no_optional_one(pkm_page):
-    assert headings(pkm_page) == ["tsai_pkm · kincal run", "Summary", "Residuals", "Residual per sample", "Set-ups",
+    assert headings(pkm_page) == ["tsai_pkm · kincal run", "What this calibration determined", "Summary", "Residuals", "Residual per sample", "Set-ups",
                                   "Identified parameters", "Pruned parameters", "Timings"]
     assert "Warnings" not in pkm_page and "Cross-validation" not in pkm_page and "Serial chain" not in pkm_page
     assert "validation" not in row_cells(pkm_page, "training")[0]
@@ -212,7 +212,7 @@ def test_figure_is_an_inline_png(pkm_page, serial_page):
 
 def test_serial_report_shows_validation_cross_validation_warnings_and_chain(serial_page):
     titles = headings(serial_page)
-    assert titles == ["tiago · kincal calibrate", "Summary", "Warnings (2)", "Residuals", "Cross-validation", "Residual per sample",
+    assert titles == ["tiago · kincal calibrate", "What this calibration determined", "Summary", "Warnings (2)", "Residuals", "Cross-validation", "Residual per sample",
                       "Set-ups", "Identified parameters", "Pruned parameters", "Serial chain", "Timings"]
     # warnings come first, and a document's markup is text, never markup
     assert serial_page.index("Warnings (2)") < serial_page.index("Residuals")

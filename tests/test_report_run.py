@@ -150,7 +150,7 @@ def test_the_paper_s_report_embeds_the_figures_the_issue_asks_for(paper):
     radial = page.sections["radial"]["images"]
     assert len(radial) == 3 and all(label in image["alt"] for label, image in zip(circles, radial))
     assert "true values" in page.sections["parameters"]["images"][0]["alt"]
-    assert page.titles[:2] == ["tsai_pkm · kincal run", "Summary"]
+    assert page.titles[:3] == ["tsai_pkm · kincal run", "What this calibration determined", "Summary"]
     assert {"ISO 230-4 circular tests", "Radial error", "Singular values of M", "Residual histogram", "Provenance"} <= set(page.titles)
 
 
@@ -243,7 +243,7 @@ def test_identify_on_measured_files_writes_the_same_report_without_true_values(b
     documents, pages, folder = both_ways
     measured, page = documents["identify"], pages["identify"]
     assert measured["simulated"] is False and all("true" not in e for e in measured["error_sources"])
-    assert page.titles[1] == "Summary" and "kincal identify" in page.titles[0]
+    assert page.titles[1:3] == ["What this calibration determined", "Summary"] and "kincal identify" in page.titles[0]
     for section in ("singular-values", "histogram", "radial", "parameters"):
         assert all(png.startswith(PNG_MAGIC) for png in page.pngs(section)) and page.pngs(section), section
     assert len(page.sections["radial"]["images"]) == 3

@@ -23,9 +23,10 @@ from kincal.identification.limits import MAX_READINGS
 from kincal.identification.pipeline import check_strictly, fit_label
 from kincal.identification.postures import parse_fixed
 from kincal.instruments.motion_capture import DEFAULT_LEVER, DEFAULT_NOISE
-from kincal.report.results import kept_outliers_line
+from kincal.report.headline import headline_lines
+from kincal.report.results import kept_outliers_line, results_document
 from kincal.serial.calibration import SerialCalibration, SerialOptions, calibrate, load_serial
-from kincal.serial.outputs import check_output_dir, write_outputs
+from kincal.serial.outputs import check_output_dir, serial_section, write_outputs
 
 NOISE_LIMIT = {"length": (0.01, "10 mm"), "angle": (0.1, "0.1 rad")}
 
@@ -98,9 +99,12 @@ def run(args: argparse.Namespace) -> int:
     if args.strict:
         check_strictly(calibration.identification)
     print_warnings(calibration.identification)
+    document = results_document(calibration.identification, "calibrate", serial_section(calibration))
+    if lines := headline_lines(document):
+        print("\n".join(lines) + "\n")
     print(summary(calibration))
     if args.out is not None:
-        written = write_outputs(calibration, args.out)
+        written = write_outputs(calibration, args.out, document)
         print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 

@@ -19,6 +19,7 @@ from kincal.identification.experiment import Experiment, SetupEntry, load_experi
 from kincal.identification.limits import MAX_GRID_NODES, MAX_READINGS, check_limits
 from kincal.identification.pipeline import HeldOut, Identification, check_strictly, identify
 from kincal.model.kinematics import Kinematics
+from kincal.report.headline import headline_lines
 from kincal.report.results import RESULTS_MARKER, format_table, results_document, results_text
 
 
@@ -106,17 +107,20 @@ def run(args: argparse.Namespace) -> int:
 
 
 def finish(result: Identification, args: argparse.Namespace, command: str, load: float, started: float) -> int:
-    """Print the table and the warnings, write ``--out``, print ``--timings``: the end of ``run`` and ``identify``.
+    """Print the headline, the table and the warnings, write ``--out``, print ``--timings``: the end of ``run`` and ``identify``.
 
     Raises:
         DataCheckError: with ``--strict``, the data checks failed (nothing is written).
     """
     if args.strict:
         check_strictly(result)
+    document = results_document(result, command)
+    if lines := headline_lines(document):
+        print("\n".join(lines) + "\n")
     print(format_table(result))
     print_warnings(result)
     if args.out is not None:
-        write_outputs(args.out, result, command)
+        write_outputs(args.out, result, command, document)
     if args.timings:
         report_timings(result.timings, load, time.perf_counter() - started)
     return 0
@@ -128,8 +132,10 @@ def print_warnings(result: Identification) -> None:
         print(f"kincal: warning: {warning}", file=sys.stderr)
 
 
-def write_outputs(folder: Path, result: Identification, command: str) -> None:
+def write_outputs(folder: Path, result: Identification, command: str, document: dict | None = None) -> None:
     """``results.json`` and ``report.html``, and for a simulation the measurement files it simulated, as one set.
+
+    ``document`` is the identification's results document when it was already made (else it is made here).
 
     Every target is checked first (a file kincal did not write is never replaced, a symbolic
     link inside ``folder`` is not followed); then all are written together
@@ -140,7 +146,8 @@ def write_outputs(folder: Path, result: Identification, command: str) -> None:
     before = time.perf_counter()
     if folder.exists() and not folder.is_dir():
         raise ConfigError("--out must be a folder; a file of that name exists", str(folder))
-    document = results_document(result, command)
+    if document is None:
+        document = results_document(result, command)
     outputs: list[Output] = []
     folders = [folder]
     if result.experiment.simulated:

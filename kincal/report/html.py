@@ -32,7 +32,7 @@ from kincal.report.figures import (
     setup_groups,
     singular_values_png,
 )
-from kincal.report.headline import entry_flags, is_registration
+from kincal.report.headline import NO_HELD_OUT, SIGNIFICANCE, Group, entry_flags, headline, is_registration
 from kincal.report.units import unit_display
 
 REPORT_MARKER = "<!-- written by kincal: calibration report -->"
@@ -220,6 +220,29 @@ def _parameters(document: dict[str, Any]) -> dict[str, Any]:
     preferred = any(row["preferred"] for row in kept + [r for g in groups for r in g["rows"]])
     return {"kept": kept, "registration": groups, "any": bool(kept or groups), "preferred": preferred, "pruned": pruned,
             "show_true": show_true, "total": len(sources)}
+
+
+def _names(entries: list[dict[str, Any]]) -> list[str]:
+    return [f"{e.get('name', '?')} ({e.get('index', '?')})" for e in entries]
+
+
+def _headline(document: dict[str, Any]) -> dict[str, Any] | None:
+    """The first section: the significant and not significant error sources of the machine and of each registration, and the accuracy."""
+    summary = headline(document)
+    if summary.empty:
+        return None
+    def group(g: Group) -> dict[str, Any]:
+        return {"label": g.label, "kept": g.kept, "pruned": g.pruned, "excluded": g.excluded, "significant": _names(g.significant),
+                "not_significant": _names(g.not_significant), "beyond": _names(g.beyond), "unknown": _names(g.unknown)}
+    figures = summary.accuracy
+    scale, unit = length_unit(_largest(*(v for f in figures for v in (f.rms, f.before, f.max))))
+    accuracy = [{"label": f.label, "rms": _scaled(f.rms, scale), "before": _scaled(f.before, scale), "max": _scaled(f.max, scale),
+                 "count": f.count if f.count is not None else "–", "note": f.note} for f in figures]
+    ratio = summary.residual_ratio
+    return {"machine": group(summary.machine), "registration": [group(g) for g in summary.registration], "accuracy": accuracy,
+            "no_held_out": NO_HELD_OUT if accuracy and not summary.held_out else None,
+            "unit": unit, "ratio": _fmt(ratio, 3) if ratio is not None and not 1 / 3 <= ratio <= 3 else None,
+            "significance": _fmt(SIGNIFICANCE, 2)}
 
 
 def _png(data: bytes | None) -> str | None:
@@ -427,9 +450,11 @@ def report_context(document: dict) -> dict[str, Any]:
     from kincal.report.montecarlo_report import montecarlo_context  # it formats with this module's helpers too
 
     residuals = document.get("residuals") if isinstance(document.get("residuals"), dict) else {}
+    planning, montecarlo = planning_context(document), montecarlo_context(document)
     return {
-        "planning": planning_context(document),
-        "montecarlo": montecarlo_context(document),
+        "planning": planning,
+        "montecarlo": montecarlo,
+        "headline": None if planning or montecarlo else _headline(document),
         "machine": document.get("machine") or "unnamed machine",
         "command": COMMAND_TITLES.get(str(document.get("command")), document.get("command") or "kincal"),
         "kincal_version": document.get("kincal_version"),
@@ -459,7 +484,8 @@ def report_html(document: dict) -> str:
     """One self-contained HTML page of a ``results.json`` document.
 
     Sections, in order, each only when the document has its data: title (machine and command),
-    summary, warnings (the recommendations the terminal prints), residuals before and after
+    what this calibration determined (:mod:`kincal.report.headline`: the machine's significant and
+    not significant error sources, each instrument's registration apart, the accuracy), summary, warnings (the recommendations the terminal prints), residuals before and after
     calibration, cross-validation, the per-sample residual figure, the residual histogram,
     set-ups, per-axis residuals (position instruments), the ISO 230-4 table and a radial-error
     plot per circle (ball bars), identified parameters with their flags (the machine's, then each

@@ -128,8 +128,10 @@ def is_calibration_output(folder: Path) -> bool:
     return document.get("schema") == "kincal-serial-calibration" or (document.get("schema") == SCHEMA and document.get("command") == "calibrate")
 
 
-def write_outputs(calibration: SerialCalibration, out: str | Path) -> list[Path]:
+def write_outputs(calibration: SerialCalibration, out: str | Path, document: dict | None = None) -> list[Path]:
     """Write the outputs of the module docstring into ``out``, as a set; returns the files written.
+
+    ``document`` is the calibration's results document (:func:`results_document`) when it was already made.
 
     Every target is checked first (:func:`kincal.files.output_files.write_all`), then all are
     written together: a failure or Ctrl-C leaves ``out`` as it was; other files in ``out`` are kept.
@@ -146,7 +148,8 @@ def write_outputs(calibration: SerialCalibration, out: str | Path) -> list[Path]
     name, frames_name = output_names(calibration.urdf_path.name)
     urdf_text = marked_urdf(calibrated_urdf_text(calibration))  # first: if it fails, nothing is written
     with_frames = marked_urdf(calibrated_urdf_text(calibration, frames=True))
-    document = results_document(calibration.identification, "calibrate", serial_section(calibration))
+    if document is None:
+        document = results_document(calibration.identification, "calibrate", serial_section(calibration))
     experiment = dict(calibration.document)
     setups = [dict(s) for s in experiment["instruments"][0]["setups"]]
     copies: list[Output] = []
