@@ -100,6 +100,13 @@ def test_the_noisy_paper_run_s_contradicting_rows_are_now_not_significant(noisy_
     assert counts["machine"]["significant"] == [22, 33]  # right_bend_x (2.3 σ) and back_torsion (17 σ)
     assert counts["bb"]["significant"] == []
     assert "beyond tolerance</span>" not in page and "not significant</span>" in page
+    # the terminal's table: the same flags, the ball bar's own ES under their heading
+    _, _, printed = noisy_paper
+    table = printed.splitlines()
+    rows = {int(line.split()[0]): line for line in table if re.match(r"^ +\d+  [a-z_]+ ", line)}
+    assert rows[28].endswith("  not significant") and not rows[33].endswith("significant")
+    heading = table.index("  registration of the instrument bb (never judged against a tolerance):")
+    assert table.index(rows[33]) < heading < table.index(rows[37])
 
 
 @needs_datasets

@@ -250,7 +250,8 @@ def _show(value: float | None, parameter: Parameter) -> str:
 
 
 def format_table(result: Identification) -> str:
-    """The identification as text: the pruning report, then the paper's Table 3 with sigmas."""
+    """The identification as text: the pruning report, then the paper's Table 3 with sigmas and each row's flags
+    (:func:`kincal.report.headline.parameter_flags`), an instrument's registration under its own heading."""
     experiment = result.experiment
     parameters = experiment.parameters
     lines = [
@@ -278,16 +279,22 @@ def format_table(result: Identification) -> str:
     has_truth = result.true_values is not None
     lines.append("")
     header = f"  {'ES':>3}  {'name':<22} {'unit':<8} {'identified':>13} {'± sigma':>11} {'linear LS':>13}" + (f" {'true':>11}" if has_truth else "")
-    lines += [header, "  " + "-" * (len(header) - 2)]
+    lines += [header + "  flags", "  " + "-" * (len(header) - 2)]
     largest_other = 0.0
+    registration = "machine"
     for position, j in enumerate(kept):
         p = parameters[j]
         scale, unit = parameter_display(p)
         true = result.true_values[j] if has_truth else None
+        if p.source != registration:
+            registration = p.source
+            lines.append(f"  registration of the instrument {p.source} (never judged against a tolerance):")
+        _, flags = parameter_flags({"identified": result.final.values[position], "sigma": result.final.sigma[position],
+                                    "tolerance": p.tolerance, "source": p.source})
         lines.append(
             f"  {p.index:>3}  {p.name:<22} {unit:<8} {_show(result.final.values[position], p):>13} "
             f"{_show(result.final.sigma[position], p):>11} {_show(result.linear.values[position], p):>13}"
-            + (f" {_show(true, p):>11}" if has_truth else "")
+            + (f" {_show(true, p):>11}" if has_truth else "") + (f"  {', '.join(flags)}" if flags else "")
         )
         if has_truth and true == 0.0:
             largest_other = max(largest_other, abs(result.final.values[position] * scale))
