@@ -131,7 +131,9 @@ def is_calibration_output(folder: Path) -> bool:
 def write_outputs(calibration: SerialCalibration, out: str | Path, document: dict | None = None) -> list[Path]:
     """Write the outputs of the module docstring into ``out``, as a set; returns the files written.
 
-    ``document`` is the calibration's results document (:func:`results_document`) when it was already made.
+    ``document`` is the calibration's ``results.json`` document (``results_document`` with its
+    ``serial`` section) when the caller has made it already (``kincal calibrate`` prints its
+    headline first); None: it is made here.
 
     Every target is checked first (:func:`kincal.files.output_files.write_all`), then all are
     written together: a failure or Ctrl-C leaves ``out`` as it was; other files in ``out`` are kept.
