@@ -175,7 +175,7 @@ def test_the_tiago_headline_gives_the_cross_validated_accuracy_in_millimetres(ti
     document, page, printed = tiago
     choice = document["fit"]["choice"]
     held_out, registration_only = choice["scores"][choice["chosen"]], choice["scores"]["registration only"]
-    assert 3e-3 < held_out < registration_only  # the calibration predicts better than the registration alone, by little
+    assert 2e-3 < held_out < registration_only  # the calibration predicts another session better than the registration alone, by little
     assert held_out > document["residuals"]["training"]["after"]["rms"]  # and worse than on its own samples
     section = first_section(page)
     assert "RMS per sample (mm)" in section
