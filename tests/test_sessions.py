@@ -176,3 +176,23 @@ def test_tiago_choice_does_not_flip_with_the_stated_noise():
     assert fits[0].choice.chosen == fits[1].choice.chosen
     np.testing.assert_allclose(fits[0].values(), fits[1].values(), rtol=0, atol=1e-4 * np.max(np.abs(fits[0].values())))
     assert fits[1].residual_ratio == pytest.approx(4.0 * fits[0].residual_ratio, rel=1e-3)  # s scales with 1 / stated noise
+
+
+def test_run_scores_a_folder_as_the_same_and_as_a_new_session(tmp_path, capsys):
+    """kincal run --validate DIR --validate-new-session DIR: two entries in results.json, the ball bar registered again in the second."""
+    from kincal.commands import cli
+
+    paper = MACHINES / "tsai_pkm" / "paper_experiment.yaml"
+    assert cli.main(["run", str(paper), "--noise", "datasheet", "--seed", "2", "--out", str(tmp_path / "held")]) == 0
+    held = tmp_path / "held" / "measurements"
+    status = cli.main(["run", str(paper), "--noise", "datasheet", "--seed", "1", "--validate", str(held), "--validate-new-session", str(held),
+                       "--out", str(tmp_path / "out")])
+    out, err = capsys.readouterr()
+    assert status == 0, err
+    same, new = json.loads((tmp_path / "out" / "results.json").read_text())["residuals"]["validation"]
+    assert (same["session"], new["session"], same["source"], new["source"]) == ("same", "new", str(held), str(held))
+    assert not same["registered"] and new["registered"] and all(name.startswith("bb_") for name in new["registered"])
+    assert new["after"]["rms"] < same["after"]["rms"] < 2.0 * 0.5e-6  # both at the ball bar's noise; the new registration absorbs a little
+    assert f"held-out {held} (another session, instrument registered again)" in out and f"held-out {held} (same session)" in out
+    assert cli.main(["run", str(paper), "--validate-new-session", str(tmp_path / "missing")]) == 2
+    assert "--validate-new-session takes a folder of <instrument>_<setup>.csv files" in capsys.readouterr().err
