@@ -78,9 +78,9 @@ def test_the_default_predicts_left_out_postures_no_worse_than_the_best_of_three(
     cv = cross_validation(result.model, result.observed, result.sigma, result.matrix, result.nominal, candidates, 37)
     rms = {name: entry["rms"] for name, entry in cv.results.items()}
     assert rms["default"] <= min(rms["none"], rms["offsets"], rms["full"])
-    assert rms["default"] == pytest.approx(3.392e-3, rel=5e-3) and rms["full"] == pytest.approx(4.270e-3, rel=5e-3)
+    assert rms["default"] == pytest.approx(3.387e-3, rel=5e-3) and rms["full"] == pytest.approx(4.270e-3, rel=5e-3)
     # what the default calibrated is a compromise: it fits the training postures worse than the full geometry, and predicts far better
-    assert result.training.after["rms"] == pytest.approx(2.375e-3, rel=5e-3)  # full geometry 1.591 mm, registration only 3.368 mm
+    assert result.training.after["rms"] == pytest.approx(2.193e-3, rel=5e-3)  # full geometry 1.591 mm, registration only 3.368 mm
 
 
 @needs_tiago
@@ -88,11 +88,13 @@ def test_the_prior_is_reported_beside_the_parameter_sets(tmp_path, capsys):
     status, out, err = run_cli(capsys, "calibrate", str(TIAGO / "tiago.urdf"), str(TIAGO / "train.csv"), "--tip", TIP,
                                "--cross-validate", "5", "--out", str(tmp_path / "out"))
     assert status == 0, err
-    assert "parameters chosen by the data: full geometry, prior 1 x tolerance" in out
+    assert "parameters chosen by the data: full geometry, prior 10 x tolerance" in out
     document = json.loads((tmp_path / "out" / "results.json").read_text())
-    assert document["fit"]["choice"]["chosen"] == "full geometry, prior 1 x tolerance" and document["fit"]["prior"] == "tolerance"
+    assert document["fit"]["choice"]["chosen"] == "full geometry, prior 10 x tolerance" and document["fit"]["prior"] == "tolerance"
+    assert document["fit"]["choice"]["session"] == "new" and document["fit"]["choice"]["best"] == "full geometry, prior 10 x tolerance"
     labels = {entry["label"] for entry in document["residuals"]["cross_validation"]["results"].values()}
-    assert labels == {"registration only", "joint offsets", "full geometry", "full geometry, prior 1 x tolerance"}
+    assert labels == {"registration only", "joint offsets", "full geometry", "full geometry, prior 1 x tolerance",
+                      "full geometry, prior 10 x tolerance (the default's choice)"}
     def largest(document):  # the largest identified ES in tolerances
         return max(abs(e["identified"]) / e["tolerance"] for e in document["error_sources"] if e["status"] == "kept")
 

@@ -505,7 +505,7 @@ def test_tiago_cross_validation_pools_every_posture(tiago_fits, folds):
     assert cv.results["full"]["train_rms"] < cv.results["offsets"]["train_rms"] < cv.results["none"]["train_rms"]
     if folds == 37:  # leave-one-out: kincal's figures
         held_out = tuple(cv.results[name]["rms"] for name in ("none", "offsets", "full", "prior"))
-        assert held_out == pytest.approx((3.757e-3, 3.611e-3, 4.270e-3, 3.392e-3), rel=5e-3)
+        assert held_out == pytest.approx((3.757e-3, 3.611e-3, 4.270e-3, 3.551e-3), rel=5e-3)
         assert cv.best == "prior"  # the tolerance prior predicts best; of the plain sets, joint offsets
 
 

@@ -225,7 +225,8 @@ def _held_out_sizes(
     """Fit on ``train``; per held sample its length residual (m), the weighted held residual, the fit, and its training sizes.
 
     With ``session = new`` the held samples are scored as another session's: their instrument
-    registered again on them alone, the fold's machine held (:func:`fit_registration`); the
+    registered again on them alone, the fold's machine held (:func:`fit_registration`, one linear
+    step from the closed-form registration, which is within its linearisation error); the
     registration absorbs ``k`` of their ``n`` readings' freedom, so their residuals are scaled by
     ``sqrt(n / (n - k))`` to stay unbiased estimates of the error met in a new session.
     """
@@ -233,7 +234,7 @@ def _held_out_sizes(
     values = result.values()
     held_model, held_rows = model.subset(held)
     if session == "new":
-        registration = fit_registration(held_model, observed[held_rows], sigma[held_rows], values, options)
+        registration = fit_registration(held_model, observed[held_rows], sigma[held_rows], values, replace(options, solver="linear"))
         residual = (observed[held_rows] - held_model.readings(registration.values)) * math.sqrt(len(held_rows) / (len(held_rows) - len(registration.kept)))
     else:
         residual = observed[held_rows] - held_model.readings(values)
