@@ -106,6 +106,27 @@ def test_the_tolerance_prior_gives_the_posterior_covariance():
     assert np.all(np.diag(posterior) < np.diag(predicted_covariance(matrix, sigma)))
 
 
+def test_the_prior_scale_multiplies_every_tolerance_in_the_plan(tsai):
+    """``prior_scale: 3``: the plan's sigma is the closed form ``sqrt(diag((J^T J + (3 T)^-2)^-1))``, ``J = W M`` of the kept ES.
+
+    The paper's plan leaves 13 of its 19 kept ES unpinned, so the prior weighs: with the scale
+    ignored (``p = tol``) some sigma would be half of what it is. The two code paths (the plan's
+    ``P (P A P + I)^-1 P`` and the inverse here) agree to 2e-10; the tolerance is 1e-7.
+    """
+    experiment = load_experiment(PAPER)
+    experiment = dataclasses.replace(experiment, fit=dataclasses.replace(experiment.fit, prior="tolerance", prior_scale=3.0))
+    predicted = plan(experiment, tsai[1])
+    kept = predicted.pruning.kept
+    weighted = predicted.matrix[:, kept] / predicted.sigma[:, None]
+    information = weighted.T @ weighted
+
+    def closed_form(scale):
+        return np.sqrt(np.diag(np.linalg.inv(information + np.diag((scale * predicted.tolerances[kept]) ** -2.0))))
+
+    np.testing.assert_allclose(predicted.kept_sigma, closed_form(3.0), rtol=1e-7)
+    assert np.max(closed_form(3.0) / closed_form(1.0)) > 1.5  # the scale shows: the worst ES at 1.64 x its tolerance, 0.82 x with p = tol
+
+
 def test_a_plan_needs_no_readings_and_follows_the_fit_prior(tmp_path, tsai):
     """No simulation block, no measurement files: the plan runs (run refuses); with the fit's tolerance prior it is the posterior.
 
