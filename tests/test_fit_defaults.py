@@ -14,10 +14,11 @@ import json
 
 import numpy as np
 import pytest
-from conftest import DATASETS
+from conftest import DATASETS, MACHINES
 from test_serial_calibration import ARM, TRACKER, arm, calibrated, realistic_errors, run_cli, simulated, write_readings  # noqa: F401
 
 from kincal.errors import ConfigError, DataCheckError
+from kincal.identification.fit import fit
 from kincal.identification.least_squares import solve_linear
 from kincal.identification.options import FitOptions
 from kincal.identification.validation import cross_validation, standard_candidates
@@ -52,6 +53,36 @@ def test_prior_is_the_closed_form_map_estimate():
     weak = solve_linear(matrix, observed, sigma, prior * 1e8)
     np.testing.assert_allclose(weak.values, solve_linear(matrix, observed, sigma).values, rtol=1e-9)
     assert np.all(estimate.sigma <= solve_linear(matrix, observed, sigma).sigma * np.sqrt(s2 / solve_linear(matrix, observed, sigma).residual_variance) + 1e-12)
+
+
+@pytest.mark.parametrize("scale", [0.5, 3.0])
+def test_the_fit_prior_is_prior_scale_times_the_tolerance(example_result, scale):
+    """The pipeline's fit with ``prior: tolerance``, ``prior_scale`` 0.5 and 3: the closed-form MAP estimate and covariance, ``P = scale · T``.
+
+    The paper's readings with one draw of the ball bar's datasheet noise added: ``x = (A + P^-2)^-1 J^T W y``
+    (``A = J^T J``, ``J = W M`` of the kept ES), ``s^2 = |W y - J x|^2 / (m - tr((A + P^-2)^-1 A))``,
+    ``C = (A / s^2 + P^-2)^-1``. The fit's stacked least squares agrees to 3e-10 sigma (tolerance 1e-7 sigma);
+    a prior of ``scale^2 · T`` would move some ES by half a sigma.
+    """
+    base = example_result(MACHINES / "tsai_pkm" / "paper_experiment.yaml")
+    observed = base.observed + base.sigma * np.random.default_rng(5).standard_normal(base.sigma.shape)
+    options = dataclasses.replace(base.options, parameters="full", solver="linear", prior="tolerance", prior_scale=scale)
+    result = fit(base.model, observed, base.sigma, options, matrix=base.matrix, nominal=base.nominal)
+    kept = result.kept
+    j = base.matrix[:, kept] / base.sigma[:, None]
+    y = (observed - base.nominal) / base.sigma
+    a = j.T @ j
+    prior_information = np.diag((scale * np.array([base.model.parameters[k].tolerance for k in kept])) ** -2.0)
+    x = np.linalg.solve(a + prior_information, j.T @ y)
+    residual = y - j @ x
+    s2 = residual @ residual / (len(y) - np.trace(np.linalg.solve(a + prior_information, a)))
+    covariance = np.linalg.inv(a / s2 + prior_information)
+    sigma = np.sqrt(np.diag(covariance))
+    np.testing.assert_allclose(result.final.values / sigma, x / sigma, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(result.final.covariance, covariance, rtol=1e-7, atol=1e-7 * np.abs(covariance).max())
+    assert result.final.residual_variance == pytest.approx(s2, rel=1e-7)
+    squared = np.linalg.solve(a + prior_information / scale**2, j.T @ y)  # the slip prior_scale^2 · T moves the estimate
+    assert np.max(np.abs(squared - x) / sigma) > 0.1
 
 
 def test_bad_prior_options_are_named():
