@@ -226,6 +226,27 @@ def test_strategy_a_writes_only_the_nc_values(paper):
     assert compensation.nc_values[machine.parameter_index("left_ground_axial")] == pytest.approx(50e-6, rel=1e-6)
 
 
+def test_strategy_a_file_holds_every_nc_parameter_of_the_identification(example_result, tmp_path):
+    """The rotary delta (probe and ball bar): strategy A's NC file lists each ``nc: true`` ES, in the machine's order, with its identified value.
+
+    The values are looked up by name in the identification and read back from the YAML text
+    (written exactly, so equal); the delta's NC model ends with ``c_rod2_length``, identified at
+    its injected 80 µm, so a file that dropped the last parameter would not hold it.
+    """
+    identification = example_result(MACHINES / "delta_3ruu" / "probe_ballbar_experiment.yaml")
+    machine = identification.experiment.machine
+    identified = dict(zip((p.name for p in identification.experiment.parameters), identification.values()))
+    nc_names = [p.name for p in machine.parameters if p.nc]
+    assert nc_names[-1] == "c_rod2_length" and identified["c_rod2_length"] == pytest.approx(80e-6, rel=1e-6)
+    path = tmp_path / "nc.yaml"
+    write_nc_parameters(path, compensate(identification, "A"), "probe_ballbar_experiment.yaml")
+    entries = __import__("yaml").safe_load(path.read_text(encoding="utf-8"))["parameters"]
+    assert [e["name"] for e in entries] == nc_names
+    assert {e["name"]: e["value"] for e in entries} == {name: identified[name] for name in nc_names}
+    assert sum(abs(identified[name]) > 1e-6 for name in nc_names) == 10  # the injected endstops, tower angle, radius and six rods
+    assert np.array_equal(read_nc_parameters(path, machine).nc_values, compensate(identification, "A").nc_values)
+
+
 def test_strategy_b_fits_only_nc_parameters(paper):
     restricted = identify_nc_subset(paper)
     machine = paper.experiment.machine
