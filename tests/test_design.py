@@ -101,6 +101,50 @@ def test_a_budget_in_readings_is_never_exceeded():
     assert min(readings[c] for c in range(30) if c not in selection.chosen) > 60 - readings[selection.chosen].sum()  # nothing else fits
 
 
+def one_es_candidates(readings, information):
+    """Factors of candidates on one ES (k = 1): ``readings[c]`` equal rows whose information adds up to ``information[c]``."""
+    return stack_factors([information_factor(np.full((r, 1), np.sqrt(f / r))) for r, f in zip(readings, information)])
+
+
+@pytest.mark.parametrize("criterion", ["D", "A"])
+def test_the_prior_is_the_identity_over_the_prior_scale_squared(criterion):
+    """``p = 2``: the chosen design's value is the closed form of ``A = I / 4 + sum F_c``, and the subset the exhaustive optimum.
+
+    Two ES, four rank-one candidates, two to choose; a prior ``I / p`` would give ``A = I / 2 + ...``
+    and another value.
+    """
+    rows = np.array([[2.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.5, -1.5]])
+    factors = stack_factors([information_factor(row[None, :]) for row in rows])
+    selection = select(factors, criterion, np.arange(2), readings=np.ones(4), max_setups=2, prior_scale=2.0)
+
+    def closed_form(subset):
+        information = np.eye(2) / 4.0 + sum(np.outer(rows[c], rows[c]) for c in subset)
+        return -np.log(np.linalg.det(information)) if criterion == "D" else np.trace(np.linalg.inv(information))
+
+    values = {subset: closed_form(subset) for subset in itertools.combinations(range(4), 2)}
+    best = min(values, key=values.get)
+    assert sorted(selection.chosen) == list(best)
+    assert selection.value == pytest.approx(values[best], rel=1e-9)
+    if criterion == "D":  # e.g. rows 0 and 3: det = (1/4 + 4.25)(1/4 + 2.25) - 0.75^2 = 10.6875
+        assert closed_form((0, 3)) == pytest.approx(-np.log(10.6875), rel=1e-12)
+
+
+def test_a_reading_budget_is_spent_on_the_largest_gain_per_reading():
+    """One ES, prior 1, a budget of 4 readings: four one-reading candidates (information 3 each) or one of four readings (information 6).
+
+    Per reading the first step gains ``log(1 + 3) / 1 = 1.39`` against ``log(1 + 6) / 4 = 0.49``,
+    so greedy takes the four small ones, ``A = 13``, D ``= -log 13``: the best of every subset
+    within the budget. Gained in all (``log 7`` against ``log 4``) it would spend the budget on the big one.
+    """
+    readings, information = np.array([1, 4, 1, 1, 1]), np.array([3.0, 6.0, 3.0, 3.0, 3.0])
+    factors = one_es_candidates(readings, information)
+    greedy = select(factors, "D", np.arange(1), readings=readings, max_readings=4, passes=0)
+    assert greedy.chosen == [0, 2, 3, 4] and greedy.greedy_value == pytest.approx(-np.log(13.0), rel=1e-12)
+    within = [subset for n in range(1, 6) for subset in itertools.combinations(range(5), n) if readings[list(subset)].sum() <= 4]
+    assert min(-np.log(1.0 + information[list(subset)].sum()) for subset in within) == pytest.approx(greedy.value, rel=1e-12)
+    assert select(factors, "D", np.arange(1), readings=readings, max_readings=4).chosen == [0, 2, 3, 4]  # no exchange improves it
+
+
 # ----------------------------------------------------------------------------------- the paper's machine
 
 
