@@ -91,6 +91,31 @@ def test_the_reported_sigma_is_the_spread_and_covers_68_percent(noise_only):
         assert abs(noise_free[i] / truth[i] - 1.0) < 0.015
 
 
+def test_the_statistics_of_three_runs_are_the_sample_statistics_with_ddof_1():
+    """Three finished runs (and a failed one): known errors ``x - e``, so every statistic has a known value.
+
+    ES a: errors 1, 2, 6 µm (mean 3, squares about the mean 4 + 1 + 9 = 14): ``std = sqrt(14 / 2) = sqrt(7)`` µm
+    (``ddof = 1``; ``ddof = 0`` would give ``sqrt(14 / 3)``, 18 % less); ES b: -1, 0, 1 mrad, ``std = 1`` mrad.
+    The truths differ per run (set-up errors drawn), so the spread is of ``x - e``, not of ``x``.
+    """
+    from types import SimpleNamespace
+
+    from kincal.planning.montecarlo import MonteCarlo
+
+    truths = np.array([[10e-6, 0.0, 5e-3], [20e-6, 0.0, -5e-3], [30e-6, 0.0, 2e-3], [40e-6, 0.0, 0.0]])
+    errors = np.array([[1e-6, -1e-3], [2e-6, 0.0], [np.nan, np.nan], [6e-6, 1e-3]])  # run 2 failed
+    mc = MonteCarlo(
+        model=SimpleNamespace(kept=np.array([0, 2])), base=None, runs=np.arange(4), truths=truths, estimates=truths[:, [0, 2]] + errors,
+        sigmas=np.array([[3e-6, 1.5e-3]] * 4), residual_ratio=np.ones(4), failures={2: "fit: singular"}, interrupted=False,
+        executor="in-process", workers=1, timings={},
+    )
+    assert mc.count == 3
+    np.testing.assert_allclose(mc.bias, [3e-6, 0.0], rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(mc.empirical_sigma, [np.sqrt(7.0) * 1e-6, 1e-3], rtol=1e-12)
+    np.testing.assert_allclose(mc.sigma_ratio, [np.sqrt(7.0) / 3.0, 1.0 / 1.5], rtol=1e-12)
+    np.testing.assert_allclose(mc.coverage_1sigma, [2.0 / 3.0, 1.0], rtol=1e-12)  # reported 3 µm, 1.5 mrad: no error on the edge
+
+
 def test_a_run_is_the_full_nonlinear_true_machine_and_the_pipelines_linear_solve(paper):
     """Readings: the pipeline's MeasurementModel (Newton on the true machine) at the run's truth plus its noise; estimate: solve_linear on them."""
     experiment, kinematics = paper
