@@ -143,10 +143,20 @@ def test_nonlinear_and_linear_sigmas_agree_on_noisy_data(paper):
     np.testing.assert_allclose(noisy.final.sigma, noisy.linear.sigma, rtol=0.05)
 
 
+def without_write_time(document: dict) -> dict:
+    """``document`` less ``provenance.written``: two documents of one result written a second apart differ only there."""
+    return {**document, "provenance": {key: value for key, value in document["provenance"].items() if key != "written"}}
+
+
 def test_results_document_follows_the_schema(paper, tmp_path):
+    from datetime import datetime, timedelta
+
     write_results(tmp_path / "results.json", paper)
     document = json.loads((tmp_path / "results.json").read_text())
-    assert document == json.loads(json.dumps(results_document(paper, "run")))
+    again = json.loads(json.dumps(results_document(paper, "run")))
+    assert without_write_time(document) == without_write_time(again)  # the file is the document (its write time aside)
+    for written in (document, again):  # each stamped in UTC to the second
+        assert datetime.fromisoformat(written["provenance"]["written"]).utcoffset() == timedelta(0)
     assert document["schema"] == "kincal-results" and document["schema_version"] == 2 and document["command"] == "run"
     assert document["measurement_count"] == 153 and document["sample_count"] == 153
     assert [s["label"] for s in document["setups"]] == ["bb/A", "bb/B", "bb/C"] and sum(s["samples"] for s in document["setups"]) == 153
