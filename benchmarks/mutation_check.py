@@ -1,9 +1,13 @@
-"""Mutation check: does the test suite notice a wrong formula in the core numerics?
+"""Mutation check: does the test suite notice a wrong formula in kincal's numerics?
 
     python benchmarks/mutation_check.py [--only NAME ...] [--tests TEST ...] [--list]
 
 Each mutation below changes one line of kincal's numerics the way a slip would (a sign, a
-threshold off by ten, a weight or a variance factor dropped). For each, the repository is
+threshold off by ten, a weight or a variance factor dropped, a square too many, an index range
+one short). They cover the core (EIJ, pruning, weights, covariance), the planning (the plan's
+prior, the design's prior and its reading-budget gain, the Monte Carlo spread), the MAP fit's
+prior, compensation (strategy A's NC values, strategy C's corrected target), the ISO 230-4
+figures of a ball-bar circle and the instruments' measurement equations. For each, the repository is
 copied to a temporary folder (the working tree is never touched: other processes may be using
 it), the line is changed there, and the tests that guard that formula are run on the copy with
 ``HYPOTHESIS_PROFILE=ci``. A mutation is **killed** when at least one test fails; the script
@@ -29,6 +33,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 COPIED = ("kincal", "instruments", "plugins", "machines", "tests", "docs", "pyproject.toml", "README.md")
 PACKAGE_DIRS = {"instruments": "instruments", "plugins": "plugins", "machines": "machines"}  # pyproject's package-dir
+REASON = 110
+"""Characters of pytest's one-line failure reason printed beside a killing test (it shows why the test failed)."""
 
 
 @dataclass(frozen=True)
@@ -85,6 +91,93 @@ MUTATIONS = (
         ("tests/test_reliability.py::test_the_covariance_is_scaled_by_the_residual_variance",),
         "the covariance without the residual variance s^2",
     ),
+    # ------------------------------------------------------------------ planning
+    Mutation(
+        "plan-prior-scale", "kincal/planning/plan.py",
+        "prior = options.prior_scale * np.array([parameters[j].tolerance for j in pruning.kept])",
+        "prior = np.array([parameters[j].tolerance for j in pruning.kept])",
+        ("tests/test_plan.py::test_the_prior_scale_multiplies_every_tolerance_in_the_plan",),
+        "the plan's tolerance prior without its prior_scale",
+    ),
+    Mutation(
+        "design-prior-power", "kincal/planning/selection.py",
+        "prior = np.eye(size) / prior_scale**2", "prior = np.eye(size) / prior_scale",
+        ("tests/test_design.py::test_the_prior_is_the_identity_over_the_prior_scale_squared",),
+        "the design's prior information I / p instead of I / p^2",
+    ),
+    Mutation(
+        "design-gain-per-reading", "kincal/planning/selection.py",
+        "gain = np.where(allowed, (current - primary) / per, -np.inf)", "gain = np.where(allowed, (current - primary) * per, -np.inf)",
+        ("tests/test_design.py::test_a_reading_budget_is_spent_on_the_largest_gain_per_reading",),
+        "the reading-budget greedy step's gain times the readings instead of per reading",
+    ),
+    Mutation(
+        "montecarlo-ddof", "kincal/planning/montecarlo.py",
+        "return np.std(self._ok(self.estimates) - self.kept_truths, axis=0, ddof=1)",
+        "return np.std(self._ok(self.estimates) - self.kept_truths, axis=0, ddof=0)",
+        ("tests/test_montecarlo.py::test_the_statistics_of_three_runs_are_the_sample_statistics_with_ddof_1",),
+        "the Monte Carlo's empirical sigma with ddof = 0",
+    ),
+    # ------------------------------------------------------------------ the MAP fit
+    Mutation(
+        "map-prior-squared", "kincal/identification/fit.py",
+        "prior = options.prior_scale * np.array([model.parameters[j].tolerance for j in kept])",
+        "prior = options.prior_scale**2 * np.array([model.parameters[j].tolerance for j in kept])",
+        ("tests/test_fit_defaults.py::test_the_fit_prior_is_prior_scale_times_the_tolerance",),
+        "the MAP fit's prior sd prior_scale^2 x tolerance instead of prior_scale x tolerance",
+    ),
+    # ------------------------------------------------------------------ compensation
+    Mutation(
+        "strategy-a-last", "kincal/compensation/strategies.py",
+        "nc[index] = values[index]", "nc[index[:-1]] = values[index[:-1]]",
+        ("tests/test_compensation.py::test_strategy_a_file_holds_every_nc_parameter_of_the_identification",),
+        "strategy A writes every nc parameter but the last",
+    ),
+    Mutation(
+        "strategy-c-sign", "kincal/compensation/strategies.py",
+        "target[:, :3, 3] -= correction[:, :3]", "target[:, :3, 3] += correction[:, :3]",
+        ("tests/test_compensation.py::test_linear_correction_matches_exact_compensation_to_second_order",),
+        "strategy C aims at p + d instead of p - d",
+    ),
+    # ------------------------------------------------------------------ ISO 230-4
+    Mutation(
+        "iso-circular-deviation", "kincal/report/iso230_4.py",
+        "circular_deviation=float(np.ptp(circle.deviations))", "circular_deviation=float(np.max(np.abs(circle.deviations)))",
+        ("tests/test_report_iso230_4.py",), "the circular deviation G as the largest |d_k| instead of max d_k - min d_k",
+    ),
+    Mutation(
+        "iso-path-sign", "kincal/report/iso230_4.py",
+        "reach = radius + np.asarray(readings, dtype=float)", "reach = radius - np.asarray(readings, dtype=float)",
+        ("tests/test_report_iso230_4.py",), "the path's radius L - m instead of L + m",
+    ),
+    Mutation(
+        "iso-hysteresis-mean", "kincal/report/iso230_4.py",
+        "hysteresis=float(np.max(np.abs(radii[ccw] - other)))", "hysteresis=float(np.mean(np.abs(radii[ccw] - other)))",
+        ("tests/test_report_iso230_4.py",), "the circular hysteresis H as the mean difference of the two runs instead of the largest",
+    ),
+    # ------------------------------------------------------------------ instruments
+    Mutation(
+        "ballbar-length-sign", "instruments/ballbar.py",
+        "return ca.norm_2(ball - (ca.DM(setup.table_ball) + e_table)) - (setup.radius + e_length)",
+        "return ca.norm_2(ball - (ca.DM(setup.table_ball) + e_table)) - (setup.radius - e_length)",
+        ("tests/test_instruments.py::test_measurement_equals_numpy[ballbar]",), "the ball bar's length error subtracted from L",
+    ),
+    Mutation(
+        "ballbar-tool-ball-frame", "instruments/ballbar.py",
+        "ball = position + rotation @ (ca.DM(setup.tool_ball) + e_tool)", "ball = position + (ca.DM(setup.tool_ball) + e_tool)",
+        ("tests/test_instruments.py::test_measurement_equals_numpy[ballbar]",), "the tool ball's offset not turned with the tool",
+    ),
+    Mutation(
+        "tracker-frame", "instruments/laser_tracker.py",
+        "return tracker_rotation.T @ (reflector - tracker_position)", "return tracker_rotation @ (reflector - tracker_position)",
+        ("tests/test_instruments.py::test_measurement_equals_numpy[laser_tracker]",), "the tracker's rotation instead of its transpose (the reading in the wrong frame)",
+    ),
+    Mutation(
+        "interferometer-scale", "instruments/laser_interferometer.py",
+        "return (1 + scale) * ca.dot(beam, reflector - ca.DM(setup.start)) + zero",
+        "return (1 - scale) * ca.dot(beam, reflector - ca.DM(setup.start)) + zero",
+        ("tests/test_instruments.py::test_measurement_equals_numpy[laser_interferometer]",), "the interferometer's scale error with the wrong sign",
+    ),
 )
 
 
@@ -101,15 +194,16 @@ def copy_repository(target: Path) -> None:
 
 
 def run_tests(root: Path, tests: tuple[str, ...]) -> tuple[int, list[str], float]:
-    """Run ``tests`` on the copy at ``root``: (exit status, the failed test ids, seconds)."""
+    """Run ``tests`` on the copy at ``root``: (exit status, the failed test ids with pytest's one-line reason, seconds)."""
     environment = {**os.environ, "PYTHONPATH": str(root), "HYPOTHESIS_PROFILE": "ci", "KINCAL_DISABLE_PLUGIN_AUTOLOAD": "1",
-                   "KINCAL_CACHE_DIR": str(root / ".cache")}
+                   "KINCAL_CACHE_DIR": str(root / ".cache"), "COLUMNS": "250"}  # COLUMNS: room for the reason in pytest's summary
     start = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-o", "addopts=", "-rf", *tests],
         cwd=root, env=environment, capture_output=True, text=True,
     )
-    failed = re.findall(r"^FAILED (\S+)", done.stdout, re.M) + re.findall(r"^ERROR (\S+)", done.stdout, re.M)
+    failed = [f"{test} ({reason[:REASON]})" if reason else test
+              for test, reason in re.findall(r"^(?:FAILED|ERROR) (\S+)(?: - (.*))?$", done.stdout, re.M)]
     return done.returncode, failed, time.perf_counter() - start
 
 
