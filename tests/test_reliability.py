@@ -370,6 +370,14 @@ def test_ctrl_c_while_writing_leaves_the_earlier_outputs_whole(tmp_path, capsys,
 
 
 def test_ctrl_c_during_the_renames_is_held_until_the_set_is_complete(tmp_path, capsys, monkeypatch, small_paper, quick_report):
+    """Ctrl-C after the first of the five renames: the other four are made, then the interrupt surfaces (exit 130, one line).
+
+    The Ctrl-C is the SIGINT handler in place at that moment, called right there, as the interpreter
+    calls it when the signal arrives: while Ctrl-C is held it only records the interrupt, otherwise
+    it raises KeyboardInterrupt in the middle of the set. The test records the order of events and
+    starts from Python's own handler (whatever an earlier test left installed), so nothing in it
+    depends on when a signal is delivered or on how busy the machine is.
+    """
     import os
     import signal
 
@@ -377,16 +385,30 @@ def test_ctrl_c_during_the_renames_is_held_until_the_set_is_complete(tmp_path, c
     assert cli(capsys, "run", small_paper, "--out", out)[0] == 0
     before = snapshot(out)
     real = os.replace
+    events: list[str] = []
 
     def replace_then_interrupt(source, target):
-        if Path(target) == out / "measurements" / "bb_A.csv":
-            signal.raise_signal(signal.SIGINT)  # Ctrl-C between the first and the second rename
         real(source, target)
+        if not Path(target).is_relative_to(out):
+            return
+        events.append(Path(target).relative_to(out).as_posix())
+        if len(events) == 1:  # Ctrl-C between the first and the second rename
+            handler = signal.getsignal(signal.SIGINT)
+            events.append("Ctrl-C held" if handler is not signal.default_int_handler else "Ctrl-C not held")
+            handler(signal.SIGINT, None)
 
     monkeypatch.setattr("kincal.files.atomic.os.replace", replace_then_interrupt)
-    status, _, err = cli(capsys, "run", small_paper, "--out", out, "--noise", "datasheet")
-    written = ", ".join(str(out / name) for name in [*OUTPUTS[:3], "results.json", "report.html"])  # in the order written
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        status, _, err = cli(capsys, "run", small_paper, "--out", out, "--noise", "datasheet")
+        restored = signal.getsignal(signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    order = [*OUTPUTS[:3], "results.json", "report.html"]  # in the order written
+    assert events == [order[0], "Ctrl-C held", *order[1:]]
+    written = ", ".join(str(out / name) for name in order)
     assert (status, err) == (130, f"kincal: interrupted; wrote {written} (complete)\n")
+    assert restored is signal.default_int_handler  # the set done, Ctrl-C is Python's again
     after = snapshot(out)
     assert sorted(after) == OUTPUTS and all(after[name] != before[name] for name in OUTPUTS if name != "report.html")
 
