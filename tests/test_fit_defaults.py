@@ -62,7 +62,7 @@ def test_the_fit_prior_is_prior_scale_times_the_tolerance(example_result, scale)
     The paper's readings with one draw of the ball bar's datasheet noise added: ``x = (A + P^-2)^-1 J^T W y``
     (``A = J^T J``, ``J = W M`` of the kept ES), ``s^2 = |W y - J x|^2 / (m - tr((A + P^-2)^-1 A))``,
     ``C = (A / s^2 + P^-2)^-1``. The fit's stacked least squares agrees to 3e-10 sigma (tolerance 1e-7 sigma);
-    a prior of ``scale^2 · T`` would move some ES by half a sigma.
+    a prior of ``scale^2 · T`` would move some ES by 0.3 (scale 0.5) to 0.4 (scale 3) sigma.
     """
     base = example_result(MACHINES / "tsai_pkm" / "paper_experiment.yaml")
     observed = base.observed + base.sigma * np.random.default_rng(5).standard_normal(base.sigma.shape)
