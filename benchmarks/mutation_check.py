@@ -57,7 +57,7 @@ MUTATIONS = (
     ),
     Mutation(
         "eij-closure-sign", "kincal/model/kinematics.py",
-        "d = d - np.swapaxes(y, 1, 2) @ b", "d = d + np.swapaxes(y, 1, 2) @ b",
+        'd = d - np.einsum("nki,nkj->nij", y, b, optimize=True)', 'd = d + np.einsum("nki,nkj->nij", y, b, optimize=True)',
         ("tests/test_kinematics.py",), "the implicit-function term of a closed-loop EIJ added instead of subtracted",
     ),
     Mutation(
@@ -74,8 +74,8 @@ MUTATIONS = (
     ),
     Mutation(
         "unweighted-linear", "kincal/identification/least_squares.py",
-        "values = np.linalg.lstsq(weighted / scale, observed / sigma, rcond=None)[0] / scale",
-        "values = np.linalg.lstsq(matrix / scale, observed, rcond=None)[0] / scale",
+        "values = tall_lstsq(weighted / scale, observed / sigma) / scale",
+        "values = tall_lstsq(matrix / scale, observed) / scale",
         ("tests/test_reliability.py::test_the_linear_estimate_weighs_each_reading_by_its_noise",),
         "the linear least squares without the 1/sigma weights",
     ),
