@@ -121,8 +121,8 @@ MUTATIONS = (
     # ------------------------------------------------------------------ the MAP fit
     Mutation(
         "map-prior-squared", "kincal/identification/fit.py",
-        "prior = options.prior_scale * np.array([model.parameters[j].tolerance for j in kept])",
-        "prior = options.prior_scale**2 * np.array([model.parameters[j].tolerance for j in kept])",
+        "tolerance_prior = options.prior_scale * np.array([model.parameters[j].tolerance for j in kept])",
+        "tolerance_prior = options.prior_scale**2 * np.array([model.parameters[j].tolerance for j in kept])",
         ("tests/test_fit_defaults.py::test_the_fit_prior_is_prior_scale_times_the_tolerance",),
         "the MAP fit's prior sd prior_scale^2 x tolerance instead of prior_scale x tolerance",
     ),

@@ -59,9 +59,10 @@ def test_prior_is_the_closed_form_map_estimate():
 def test_the_fit_prior_is_prior_scale_times_the_tolerance(example_result, scale):
     """The pipeline's fit with ``prior: tolerance``, ``prior_scale`` 0.5 and 3: the closed-form MAP estimate and covariance, ``P = scale · T``.
 
-    The paper's readings with one draw of the ball bar's datasheet noise added: ``x = (A + P^-2)^-1 J^T W y``
-    (``A = J^T J``, ``J = W M`` of the kept ES), ``s^2 = |W y - J x|^2 / (m - tr((A + P^-2)^-1 A))``,
-    ``C = (A / s^2 + P^-2)^-1``. The fit's stacked least squares agrees to 3e-10 sigma (tolerance 1e-7 sigma);
+    The paper's readings with one draw of the ball bar's datasheet noise added: ``x = (A + ŝ^2 P^-2)^-1 J^T W y``
+    (``A = J^T J``, ``J = W M`` of the kept ES), ``s^2 = |W y - J x|^2 / (m - tr((A + ŝ^2 P^-2)^-1 A))`` with the
+    noise scale ``ŝ`` the fixed point ``ŝ = s`` (iterated here by numpy alone), ``C = (A / s^2 + P^-2)^-1``. The fit's
+    stacked least squares agrees to 1e-9 sigma (tolerance 1e-6 sigma: the fixed point stops at 1e-4 of ŝ);
     a prior of ``scale^2 · T`` would move some ES by 0.3 (scale 0.5) to 0.4 (scale 3) sigma.
     """
     base = example_result(MACHINES / "tsai_pkm" / "paper_experiment.yaml")
@@ -73,15 +74,18 @@ def test_the_fit_prior_is_prior_scale_times_the_tolerance(example_result, scale)
     y = (observed - base.nominal) / base.sigma
     a = j.T @ j
     prior_information = np.diag((scale * np.array([base.model.parameters[k].tolerance for k in kept])) ** -2.0)
-    x = np.linalg.solve(a + prior_information, j.T @ y)
-    residual = y - j @ x
-    s2 = residual @ residual / (len(y) - np.trace(np.linalg.solve(a + prior_information, a)))
+    noise = 1.0
+    for _ in range(200):  # the noise scale: ŝ^2 = s^2(ŝ)
+        x = np.linalg.solve(a + noise**2 * prior_information, j.T @ y)
+        residual = y - j @ x
+        s2 = residual @ residual / (len(y) - np.trace(np.linalg.solve(a + noise**2 * prior_information, a)))
+        noise = np.sqrt(s2)
     covariance = np.linalg.inv(a / s2 + prior_information)
     sigma = np.sqrt(np.diag(covariance))
-    np.testing.assert_allclose(result.final.values / sigma, x / sigma, rtol=0, atol=1e-7)
-    np.testing.assert_allclose(result.final.covariance, covariance, rtol=1e-7, atol=1e-7 * np.abs(covariance).max())
-    assert result.final.residual_variance == pytest.approx(s2, rel=1e-7)
-    squared = np.linalg.solve(a + prior_information / scale**2, j.T @ y)  # the slip prior_scale^2 · T moves the estimate
+    np.testing.assert_allclose(result.final.values / sigma, x / sigma, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(result.final.covariance, covariance, rtol=1e-5, atol=1e-5 * np.abs(covariance).max())
+    assert result.final.residual_variance == pytest.approx(s2, rel=1e-5)
+    squared = np.linalg.solve(a + noise**2 * prior_information / scale**2, j.T @ y)  # the slip prior_scale^2 · T moves the estimate
     assert np.max(np.abs(squared - x) / sigma) > 0.1
 
 
