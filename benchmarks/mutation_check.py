@@ -126,6 +126,27 @@ MUTATIONS = (
         ("tests/test_fit_defaults.py::test_the_fit_prior_is_prior_scale_times_the_tolerance",),
         "the MAP fit's prior sd prior_scale^2 x tolerance instead of prior_scale x tolerance",
     ),
+    Mutation(
+        "noise-scale-ignored", "kincal/identification/fit.py",
+        "prior = tolerance_prior / scale_of_noise", "prior = tolerance_prior",
+        ("tests/test_fit_defaults.py::test_the_fit_prior_is_prior_scale_times_the_tolerance",),
+        "the MAP fit weighing the readings by their stated noise, not by the noise their residuals show",
+    ),
+    # ------------------------------------------------------------------ held-out sets and their sigma
+    Mutation(
+        "new-session-not-registered", "kincal/identification/validation.py",
+        "        registration = fit_registration(model, observed, sigma, after, options)",
+        "        registration = fit_registration(model, observed, sigma, after, options) if False else None\n        return evaluate(model, observed, before, after), []",
+        ("tests/test_sessions.py::test_a_new_session_is_scored_with_the_instrument_registered_again",),
+        "a new session scored with the training's registration of the instrument",
+    ),
+    Mutation(
+        "prediction-sigma-parameters-only", "kincal/identification/validation.py",
+        "variance = parameter_variance + (unexplained.residual_ratio * sigma) ** 2",
+        "variance = parameter_variance + 0.0 * sigma",
+        ("tests/test_sessions.py::test_predicted_sigma_covers_about_68_percent_when_the_noise_is_understated",),
+        "the held-out predicted sigma from the parameters' covariance alone, without what the model does not explain",
+    ),
     # ------------------------------------------------------------------ compensation
     Mutation(
         "strategy-a-last", "kincal/compensation/strategies.py",
