@@ -387,7 +387,7 @@ def _warnings(result: Identification) -> list[str]:
         best = cv[result.cross_validation.best]
         used = fit_label(result.options)
         mine = next((entry for entry in cv.values() if entry["label"].split(" (")[0] == used), None)
-        if mine is not None and best["rms"] < 0.99 * mine["rms"]:
+        if mine is not None and best["rms"] < 0.99 * mine["rms"] and _beyond_standard_error(result.cross_validation, best, mine):
             warnings.append(
                 f"cross-validation: {best['label']} predicts held-out readings best ({best['rms'] * 1e6:.4g} µm RMS against "
                 f"{mine['rms'] * 1e6:.4g} µm); the calibrated model ({used}) overfits these {result.model.sample_count} samples: "
@@ -400,6 +400,20 @@ def _warnings(result: Identification) -> list[str]:
             f"registration alone ({result.validation.before['rms'] * 1e6:.4g} µm): it overfits the training readings"
         )
     return warnings + _pruned_truth_warnings(result)
+
+
+def _beyond_standard_error(cv: CrossValidation, best: dict, mine: dict) -> bool:
+    """Whether ``best`` predicts better than ``mine`` by more than one standard error of the paired per-sample difference.
+
+    The difference of their mean squared held-out distances, ``mean(d_mine^2 - d_best^2)``, against
+    ``sd(d_mine^2 - d_best^2) / sqrt(n)`` over the scored samples: what another draw of the same
+    samples could undo is no evidence of overfitting (the default's choice follows the same rule).
+    """
+    usable = np.ones(mine["distances"].size, dtype=bool) if cv.excluded is None else ~cv.excluded
+    difference = mine["distances"][usable] ** 2 - best["distances"][usable] ** 2
+    if difference.size < 2:
+        return True
+    return float(np.mean(difference)) > float(np.std(difference, ddof=1)) / np.sqrt(difference.size)
 
 
 def _pruned_truth_warnings(result: Identification) -> list[str]:
