@@ -40,7 +40,7 @@ def main() -> None:
         "registration only": dataclasses.replace(full, parameters="none"),
         "joint offsets": dataclasses.replace(full, parameters="offsets"),
         "full geometry": full,
-        "full geometry, prior 1 x tolerance": dataclasses.replace(full, prior="tolerance"),
+        "full geometry, prior 1 x tolerance": dataclasses.replace(full, prior="tolerance", prior_scale=1.0),
         f"the default's choice ({default.choice.chosen})": default.options,
         "full geometry, --select cv": dataclasses.replace(full, select="cv"),
         "full geometry, --loss huber": dataclasses.replace(full, loss="huber"),
