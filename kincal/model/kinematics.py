@@ -37,8 +37,11 @@ from kincal.model.compiled import compile_function
 from kincal.model.machine import Machine
 from kincal.model.mobility import check_mobility, closure_rows_function
 from kincal.model.spatial import Pose, compose, inverse, rot_axis, rot_x, rot_y, rot_z, rotation_error, vee_antisymmetric
+from kincal.model.tool_axis import HOLD_ANGLE, TOOL_AXIS, has_tool_axis
 
-TASK_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
+TASK_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5, "i": 3, "j": 4, "k": 5}
+"""The row of the tool twist (translation, then rotation, base frame) each task coordinate commands; the tool axis
+``i j k`` is commanded by the rotation rows (the rotation about the axis is free: it moves no ``i j k``)."""
 PATH_STRIDE = 16
 """:meth:`Kinematics.solve_trajectory`: one pose in this many is solved from the home."""
 PATH_REACH = 5e-3
@@ -200,8 +203,14 @@ class Kinematics:
         """``(q, e, target rotation, target position) -> (r, dr/dq)`` with ``r = [h; task residual]``."""
         target_r, target_p = ca.SX.sym("target_rotation", 3, 3), ca.SX.sym("target_position", 3)
         r, p = self.tool_expression
-        full = ca.vertcat(p - target_p, vee_antisymmetric(r @ target_r.T))
-        task = ca.vertcat(*[full[TASK_INDEX[c]] for c in self.machine.task])
+        if has_tool_axis(self.machine.task):  # the tool axis a = R e_z on the target's a_t (kincal.model.tool_axis)
+            axis = r[:, 2]
+            pole = 2.0 / (1.0 + ca.dot(target_r[:, 2], axis))  # stereographic: zero at a = a_t only, not at -a_t
+            full = ca.vertcat(p - target_p, pole * ca.dot(target_r[:, 0], axis), pole * ca.dot(target_r[:, 1], axis))
+            task = ca.vertcat(*[full[TASK_INDEX[c]] for c in self.machine.task if c not in TOOL_AXIS], full[3], full[4])
+        else:
+            full = ca.vertcat(p - target_p, vee_antisymmetric(r @ target_r.T))
+            task = ca.vertcat(*[full[TASK_INDEX[c]] for c in self.machine.task])
         residual = ca.vertcat(self.closure_expression, task)
         return self._function(
             "ik_step", [self.q, self.e, target_r, target_p], [residual, ca.jacobian(residual, self.q)],
@@ -365,6 +374,8 @@ class Kinematics:
                     f"{_fmt(self.machine.workspace.center)} ± {_fmt(self.machine.workspace.size / 2)}",
                     pose=coordinates[first], sample=first,
                 )
+        if has_tool_axis(self.machine.task):
+            return self._solve_tool_axis(poses, e, guess, tolerance, coordinates)
         q = self._start(guess, count)
         errors = self._errors(e, count)
         rotations, positions = poses[:, :3, :3], poses[:, :3, 3:4]
@@ -400,6 +411,8 @@ class Kinematics:
         """
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
         count = len(poses)
+        if has_tool_axis(self.machine.task):  # pose after pose, each from the previous (_solve_tool_axis)
+            return self.solve_inverse(poses, e)
         index = np.arange(count)
         before = (index // PATH_STRIDE) * PATH_STRIDE
         after = np.where(before + PATH_STRIDE < count, before + PATH_STRIDE, before)
@@ -495,10 +508,80 @@ class Kinematics:
         return q
 
     def task_coordinates(self, poses: np.ndarray) -> np.ndarray:
-        """The machine's task coordinates (N, n_task) of tool poses (N, 4, 4): positions, rotation-vector components."""
+        """The machine's task coordinates (N, n_task) of tool poses (N, 4, 4): positions, rotation-vector components or tool axis.
+
+        The tool axis ``i j k`` is the tool frame's z axis in the base frame, ``R e_z``.
+        """
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
+        if has_tool_axis(self.machine.task):
+            full = np.concatenate([poses[:, :3, 3], poses[:, :3, 2]], axis=1)
+            return full[:, [("x", "y", "z", *TOOL_AXIS).index(c) for c in self.machine.task]]
         full = np.concatenate([poses[:, :3, 3], rotation_error(np.eye(3), poses[:, :3, :3])], axis=1)
         return full[:, [TASK_INDEX[c] for c in self.machine.task]]
+
+    def _solve_tool_axis(
+        self, poses: np.ndarray, e: np.ndarray | None, guess: np.ndarray | None, tolerance: float, coordinates: np.ndarray,
+    ) -> np.ndarray:
+        """Inverse kinematics of a tool-axis task (:mod:`kincal.model.tool_axis`), in pose order.
+
+        Without ``guess`` the poses are a path: each is solved from the previous solution (the first
+        from the home), so that a rotary axis stays continuous (a full C turn ends at 360 deg, not 0)
+        and, at the machine's singularity, is held at its previous command. With ``guess`` every
+        pose is solved from its own start, all together.
+
+        An actuated revolute joint whose axis (base frame, at the start) is within
+        :data:`~kincal.model.tool_axis.HOLD_ANGLE` of the target tool axis only turns the tool about
+        itself: it is held at its start value, the other joints solved by least squares.
+
+        Raises:
+            ConvergenceError, SingularPoseError: as :meth:`solve_inverse`; the tool axis reached
+                reversed (``a · a_t < 0``) is a ``ConvergenceError``.
+        """
+        count = len(poses)
+        errors = self._errors(e, count)
+        if guess is not None:
+            return self._tool_axis_batch(poses, errors, self._start(guess, count), tolerance, coordinates, np.arange(count))
+        q = np.empty((count, self.n_q))
+        previous = self._start(None, 1)
+        for sample in range(count):
+            previous = self._tool_axis_batch(poses[sample : sample + 1], _rows(errors, np.array([sample])), previous, tolerance,
+                                             coordinates, np.array([sample]))
+            q[sample] = previous[0]
+        return q
+
+    def _tool_axis_batch(
+        self, poses: np.ndarray, errors: np.ndarray, q: np.ndarray, tolerance: float, coordinates: np.ndarray, samples: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`_solve_tool_axis` of poses from the starts ``q`` (overwritten); ``samples``: their indices in the caller's batch."""
+        axes = poses[:, :3, 2]
+        rotary = np.array([self.machine.joint(name).type == "revolute" for name in self.machine.actuated])
+        turns = self.sensitivity(q, errors[..., 0] if errors.ndim == 3 else errors[:, 0]).actuators[:, 3:, :]  # (N, 3, n_a): each axis
+        off_axis = np.linalg.norm(np.cross(np.swapaxes(turns, 1, 2), axes[:, None, :]), axis=2)  # |w_m × a_t| (N, n_a)
+        held = np.where(rotary & (np.linalg.norm(turns, axis=1) > 0.5) & (off_axis <= HOLD_ANGLE), 1, 0)
+        hold = np.where(held.any(axis=1), np.argmax(held, axis=1), -1)
+        for joint in np.unique(hold):
+            group = np.flatnonzero(hold == joint)
+            unknowns = np.arange(self.n_q) if joint < 0 else np.delete(np.arange(self.n_q), self.actuated_index[joint])
+            part = q[group]
+            rotations, positions = poses[group, :3, :3], poses[group, :3, 3:4]
+            group_errors = _rows(errors, group)
+            jacobian = self._newton(
+                part, unknowns,
+                lambda x, rows, r=rotations, p=positions, g=group_errors: [
+                    value if k == 0 else value[:, :, unknowns]
+                    for k, value in enumerate(self._evaluate(self.inverse_step_function, len(rows), x[rows, :, None], _rows(g, rows), r[rows], p[rows]))
+                ],
+                tolerance, "inverse kinematics did not converge (unreachable pose?)", coordinates[samples[group]],
+            )
+            self._check_conditioning(jacobian, coordinates[samples[group]], "inverse kinematics")
+            q[group] = part
+        reached = np.einsum("ni,ni->n", self.tool_pose(q, errors[..., 0] if errors.ndim == 3 else errors[:, 0])[:, :3, 2], axes)
+        if np.any(reached < 0.0):
+            first = int(np.argmax(reached < 0.0))
+            shown = coordinates[samples[first]]
+            raise ConvergenceError(f"sample {int(samples[first])}: inverse kinematics reached the tool axis reversed at {_fmt(shown)}",
+                                   pose=shown, sample=int(samples[first]))
+        return q
 
     def _start(self, guess: np.ndarray | None, count: int) -> np.ndarray:
         if guess is None:

@@ -23,9 +23,11 @@ from kincal.files.yaml_file import load_yaml
 from kincal.files.yaml_block import BlockReader, key_path
 from kincal.model.basis import ErrorFunctionBasis
 from kincal.model.parameters import COMPONENTS, ROTATIONS, TRANSLATIONS, Parameter, component_kind
+from kincal.model.tool_axis import TOOL_AXIS, commands, has_tool_axis, rays_meet_box
 from kincal.model.urdf_tree import check_tree
 
-TASK_COORDINATES = ("x", "y", "z", "rx", "ry", "rz")
+TASK_COORDINATES = ("x", "y", "z", "rx", "ry", "rz", *TOOL_AXIS)
+"""Position, rotation-vector components, and the tool axis ``i j k`` (:mod:`kincal.model.tool_axis`)."""
 LOOP_TYPES = ("full", "position")
 SUPPORTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 URDF_JOINT_TYPES = (*SUPPORTED_JOINT_TYPES, "floating", "planar")
@@ -105,10 +107,19 @@ class Workspace:
 
     center: np.ndarray
     size: np.ndarray
+    axis_columns: tuple[int, ...] = ()
+    """The columns of a tool axis ``i j k``: a direction is inside when its ray meets their box (:func:`~kincal.model.tool_axis.rays_meet_box`)."""
 
     def contains(self, task: np.ndarray, slack: float = 1e-9) -> np.ndarray:
-        """Which rows of ``task`` (N x n_task) lie in the box."""
-        return np.all(np.abs(task - self.center) <= self.size / 2 + slack, axis=-1)
+        """Which rows of ``task`` (N x n_task) lie in the box (a tool axis: its ray meets the box)."""
+        task = np.atleast_2d(task)
+        if not self.axis_columns:
+            return np.all(np.abs(task - self.center) <= self.size / 2 + slack, axis=-1)
+        axes = list(self.axis_columns)
+        rest = [c for c in range(len(self.center)) if c not in axes]
+        inside = np.all(np.abs(task[:, rest] - self.center[rest]) <= self.size[rest] / 2 + slack, axis=-1)
+        low, high = self.center[axes] - self.size[axes] / 2, self.center[axes] + self.size[axes] / 2
+        return inside & rays_meet_box(task[:, axes], low, high, slack)
 
 
 @dataclass(frozen=True)
@@ -124,7 +135,7 @@ class Machine:
         tool: the tool frame (a link).
         joints: the joints on the paths root -> base, tool and loop frames, parents first.
         actuated: the joints the NC drives.
-        task: the commanded tool coordinates (subset of x y z rx ry rz).
+        task: the commanded tool coordinates (subset of x y z rx ry rz, or x y z with the tool axis i j k).
         loops: loop closures.
         workspace: the workspace box in task coordinates, or None.
         home: start values for Newton, per moving joint.
@@ -314,8 +325,11 @@ def read_machine(path: str | Path, bases: Mapping[str, type[ErrorFunctionBasis]]
     _check_actuated_connected(top, all_joints, moving)
     actuated = top.names("actuated", () if loops else moving, available=moving, kind="actuated joint")
     task = top.choices("task", TASK_COORDINATES, TASK_COORDINATES[: min(6, len(actuated))])
-    if len(task) != len(actuated):
+    _check_task(task, key_path(top.where, "task"))
+    if commands(task) != len(actuated):
         raise MachineDefinitionError(
+            f"{len(task)} task coordinates ({commands(task)} commands: i j k are one direction) but {len(actuated)} actuated joints; "
+            "the NC needs one command per coordinate" if has_tool_axis(task) else
             f"{len(task)} task coordinates but {len(actuated)} actuated joints; the NC needs one command per coordinate",
             key_path(top.where, "task"),
         )
@@ -371,10 +385,27 @@ def _read_loop(loop: BlockReader, default_name: str, frames: list[str]) -> Loop:
     return Loop(str(loop.get("name", default_name)), pair[0], pair[1], loop.choice("type", LOOP_TYPES, "full"))
 
 
+def _check_task(task: tuple[str, ...], where: str) -> None:
+    """A tool axis is all of ``i j k`` and no rotation-vector component; no coordinate twice."""
+    if len(set(task)) != len(task):
+        raise MachineDefinitionError(f"task coordinate '{next(c for c in task if task.count(c) > 1)}' is listed twice", where)
+    if has_tool_axis(task):
+        if not all(c in task for c in TOOL_AXIS):
+            raise MachineDefinitionError(
+                f"task has {', '.join(c for c in task if c in TOOL_AXIS)} but not all of i j k; the tool axis is the unit vector (i, j, k)", where,
+            )
+        if any(c in ROTATIONS for c in task):
+            raise MachineDefinitionError(
+                "task mixes the tool axis i j k with rotation-vector components rx ry rz; give one orientation: "
+                "i j k (five-axis, rotation about the tool axis free) or rx ry rz", where,
+            )
+
+
 def _read_workspace(box: BlockReader, task: tuple[str, ...]) -> Workspace:
-    """The ``workspace`` block: ``center`` and ``size``, one value per task coordinate each (m for x y z, rad for rx ry rz)."""
-    kinds = tuple("angle" if coordinate in ROTATIONS else "length" for coordinate in task)
-    workspace = Workspace(np.array(box.vector("center", kinds)), np.array(box.vector("size", kinds)))
+    """The ``workspace`` block: ``center`` and ``size``, one value per task coordinate each (m for x y z, rad for rx ry rz, 1 for i j k)."""
+    kinds = tuple("angle" if coordinate in ROTATIONS else "ratio" if coordinate in TOOL_AXIS else "length" for coordinate in task)
+    axis_columns = tuple(task.index(c) for c in TOOL_AXIS) if has_tool_axis(task) else ()
+    workspace = Workspace(np.array(box.vector("center", kinds)), np.array(box.vector("size", kinds)), axis_columns)
     if np.any(workspace.size < 0):
         raise ConfigError("workspace sizes must be >= 0", key_path(box.where, "size"))
     return workspace

@@ -1,0 +1,108 @@
+"""Five-axis machines: the tool-axis task ``x y z i j k`` and the bundled table-table machine ``machine_tool_5axis_ac``.
+
+Independent truth: the tool axis of a table-table A/C machine in its table frame is the closed form
+``(sin A sin C, sin A cos C, cos A)``; forward and inverse kinematics agree to round-off; a full C
+turn by commanded poses comes back as the same joint values (C continuous to 360 deg), and at
+A = 0 (the machine's singularity) C stays at its previous command.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import MACHINES
+
+from kincal import Kinematics, load_machine
+from kincal.errors import MachineDefinitionError
+from kincal.model.task_poses import poses_from_task
+from kincal.model.tool_axis import axis_rotations
+
+MACHINE = MACHINES / "machine_tool_5axis_ac" / "machine_tool_5axis_ac.yaml"
+
+
+@pytest.fixture(scope="module")
+def five_axis():
+    machine = load_machine(MACHINE)
+    return machine, Kinematics(machine)
+
+
+def joints(machine, a: np.ndarray, c: np.ndarray, xyz=(0.05, -0.03, 0.02)) -> np.ndarray:
+    """Configurations (N, 5) in the order of ``machine.moving_joints`` from A, C (rad) and X, Y, Z (m)."""
+    values = {"a_axis": a, "c_axis": c, "x_axis": np.full_like(a, xyz[0]), "y_axis": np.full_like(a, xyz[1]), "z_axis": np.full_like(a, xyz[2])}
+    return np.column_stack([values[name] for name in machine.moving_joints])
+
+
+def test_tool_axis_is_the_closed_form_of_a_table_table_machine(five_axis):
+    machine, kinematics = five_axis
+    rng = np.random.default_rng(3)
+    a, c = rng.uniform(-0.17, 1.9, 20), rng.uniform(-4, 4, 20)
+    task = kinematics.task_coordinates(kinematics.tool_pose(joints(machine, a, c)))
+    np.testing.assert_allclose(task[:, 3:], np.column_stack([np.sin(a) * np.sin(c), np.sin(a) * np.cos(c), np.cos(a)]), atol=1e-15)
+
+
+@pytest.mark.parametrize("a_deg", [0.0, 30.0, 60.0, 90.0])
+def test_a_full_c_turn_by_commanded_poses_comes_back(five_axis, a_deg):
+    """37 poses of C 0 .. 360 deg: inverse of forward is the same joints (C ends at 360 deg); at A = 0, C stays at the home's 0."""
+    machine, kinematics = five_axis
+    c = np.radians(np.arange(0.0, 361.0, 10.0))
+    q = joints(machine, np.full_like(c, np.radians(a_deg)), c)
+    poses = kinematics.tool_pose(q)
+    solved = kinematics.solve_inverse(poses, check_workspace=False)
+    np.testing.assert_allclose(kinematics.task_coordinates(kinematics.tool_pose(solved)), kinematics.task_coordinates(poses), atol=1e-14)
+    ic = machine.moving_joints.index("c_axis")
+    if a_deg == 0.0:
+        np.testing.assert_allclose(solved[:, ic], 0.0, atol=1e-15)  # held at its previous command: the home's
+    else:
+        np.testing.assert_allclose(solved, q, atol=1e-12)
+
+
+def test_the_path_through_the_singularity_keeps_c_continuous(five_axis):
+    """A from 20 deg down to 0 and on to 20 deg at C = 40 deg: C stays 40 deg throughout (at A = 0 held, not reset)."""
+    machine, kinematics = five_axis
+    a = np.radians(np.concatenate([np.arange(20.0, 0.0, -5.0), [0.0], np.arange(5.0, 21.0, 5.0)]))
+    q = joints(machine, a, np.full_like(a, np.radians(40.0)))
+    solved = kinematics.solve_inverse(kinematics.tool_pose(q), check_workspace=False)
+    np.testing.assert_allclose(solved, q, atol=1e-12)
+
+
+def test_poses_from_task_put_the_tool_axis_on_the_task(five_axis):
+    machine, kinematics = five_axis
+    rng = np.random.default_rng(5)
+    task = np.column_stack([rng.uniform(-0.1, 0.1, (30, 3)), rng.normal(size=(30, 3))])
+    poses = poses_from_task(machine.task, task)
+    np.testing.assert_allclose(poses[:, :3, 2], task[:, 3:] / np.linalg.norm(task[:, 3:], axis=1, keepdims=True), atol=1e-15)
+    np.testing.assert_allclose(poses[:, :3, :3] @ np.swapaxes(poses[:, :3, :3], 1, 2), np.tile(np.eye(3), (30, 1, 1)), atol=1e-14)
+    np.testing.assert_allclose(axis_rotations(np.array([[0.0, 0.0, -1.0]]))[0] @ [0, 0, 1], [0, 0, -1], atol=0)
+    # the inverse reaches them: the same position and tool axis, whatever the rotation about it
+    inside = poses_from_task(machine.task, machine.workspace.center + 0.8 * (rng.random((10, 6)) - 0.5) * machine.workspace.size)
+    reached = kinematics.tool_pose(kinematics.solve_inverse(inside))
+    np.testing.assert_allclose(kinematics.task_coordinates(reached), kinematics.task_coordinates(inside), atol=1e-13)
+
+
+def test_inverse_kinematics_of_the_true_machine_is_exact(five_axis):
+    """With location errors the inverse still puts the tool on the target's position and axis (the NC of strategy A)."""
+    machine, kinematics = five_axis
+    e = np.array([p.tolerance for p in machine.parameters]) * np.random.default_rng(7).uniform(-1, 1, len(machine.parameters))
+    c = np.radians(np.arange(0.0, 361.0, 30.0))
+    poses = kinematics.tool_pose(joints(machine, np.full_like(c, np.radians(45.0)), c))
+    reached = kinematics.tool_pose(kinematics.solve_inverse(poses, e, check_workspace=False), e)
+    np.testing.assert_allclose(kinematics.task_coordinates(reached), kinematics.task_coordinates(poses), atol=1e-13)
+
+
+@pytest.mark.parametrize(
+    ("task", "message"),
+    [
+        ("[x, y, z, i, j]", "task has i, j but not all of i j k"),
+        ("[x, y, z, rx, i, j, k]", "mixes the tool axis i j k with rotation-vector components"),
+        ("[x, y, z, i, j, k, k]", "task coordinate 'k' is listed twice"),
+        ("[x, y, i, j, k]", r"5 task coordinates \(4 commands: i j k are one direction\) but 5 actuated joints"),
+    ],
+)
+def test_a_wrong_tool_axis_task_is_refused(tmp_path, task, message):
+    text = MACHINE.read_text().replace("task: [x, y, z, i, j, k]", f"task: {task}")
+    if "workspace" in text:
+        text = text.split("workspace:")[0] + "error_sources: []\n"
+    (tmp_path / "m.urdf").write_text((MACHINE.parent / "machine_tool_5axis_ac.urdf").read_text())
+    (tmp_path / "m.yaml").write_text(text.replace("urdf: machine_tool_5axis_ac.urdf", "urdf: m.urdf"))
+    with pytest.raises(MachineDefinitionError, match=message):
+        load_machine(tmp_path / "m.yaml")
