@@ -28,7 +28,7 @@ from kincal.plugin.manager import (
 ROOT = Path(__file__).resolve().parent.parent
 DIAL_GAUGE = ROOT / "docs" / "examples" / "dial_gauge.py"
 PLUGINS_GUIDE = ROOT / "docs" / "plugins.md"
-BUILTIN_INSTRUMENTS = ["ballbar", "laser_interferometer", "laser_tracker", "motion_capture", "motion_capture_pose", "touch_probe"]
+BUILTIN_INSTRUMENTS = ["ballbar", "laser_interferometer", "laser_tracker", "motion_capture", "motion_capture_pose", "r_test", "sphere_probe", "touch_probe"]
 
 
 def plugin_file(folder: Path, name: str, body: str) -> Path:
@@ -70,7 +70,7 @@ def test_unknown_instrument_lists_the_available_ones() -> None:
     registry = load_registry(build_plugin_manager(autoload=False))
     with pytest.raises(
         UnknownNameError,
-        match=r"^exp\.yaml:instruments\[0\]\.type: unknown instrument 'tracker'; available: ballbar, laser_interferometer, laser_tracker, motion_capture, motion_capture_pose, touch_probe$",
+        match=r"^exp\.yaml:instruments\[0\]\.type: unknown instrument 'tracker'; available: ballbar, laser_interferometer, laser_tracker, motion_capture, motion_capture_pose, r_test, sphere_probe, touch_probe$",
     ):
         registry.instrument("tracker", "exp.yaml:instruments[0].type")
     with pytest.raises(UnknownNameError, match=r"^m\.yaml:error_functions\[0\]\.basis: unknown basis 'spline'; available: fourier, polynomial$"):

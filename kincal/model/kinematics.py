@@ -524,10 +524,14 @@ class Kinematics:
     ) -> np.ndarray:
         """Inverse kinematics of a tool-axis task (:mod:`kincal.model.tool_axis`), in pose order.
 
-        Without ``guess`` the poses are a path: each is solved from the previous solution (the first
-        from the home), so that a rotary axis stays continuous (a full C turn ends at 360 deg, not 0)
-        and, at the machine's singularity, is held at its previous command. With ``guess`` every
-        pose is solved from its own start, all together.
+        Without ``guess`` the poses are a path, and each pose continues the previous one: all are
+        solved together from the home, then, in order, a rotary axis without limits is moved by
+        whole turns to the nearest of its previous value (a full C turn ends at 360 deg, not 0), and
+        at the machine's singularity the rotary axis the task does not determine is held at its
+        previous command (the pose solved again with it there). Should the solve from the home fail
+        at a pose, every pose is solved from the previous solution instead (then from the home and
+        from the home with each rotary axis a quarter, half and three quarters of a turn on). With
+        ``guess`` every pose is solved from its own start.
 
         An actuated revolute joint whose axis (base frame, at the start) is within
         :data:`~kincal.model.tool_axis.HOLD_ANGLE` of the target tool axis only turns the tool about
@@ -540,19 +544,75 @@ class Kinematics:
         count = len(poses)
         errors = self._errors(e, count)
         if guess is not None:
-            return self._tool_axis_batch(poses, errors, self._start(guess, count), tolerance, coordinates, np.arange(count))
-        q = np.empty((count, self.n_q))
-        previous = self._start(None, 1)
+            return self._tool_axis_batch(poses, errors, self._start(guess, count), tolerance, coordinates, np.arange(count))[0]
+        try:
+            q, hold = self._tool_axis_batch(poses, errors, self._start(None, count), tolerance, coordinates, np.arange(count))
+        except (ConvergenceError, SingularPoseError):
+            return self._march_tool_axis(poses, errors, tolerance, coordinates)
+        joints = [self.machine.joint(name) for name in self.machine.moving_joints]
+        limited = np.array([joint.limits is not None for joint in joints])
+        low = np.array([joint.limits[0] if joint.limits else -np.inf for joint in joints]) - 1e-9
+        high = np.array([joint.limits[1] if joint.limits else np.inf for joint in joints]) + 1e-9
+        turning = np.flatnonzero(np.array([joint.type == "revolute" for joint in joints]) & ~limited)
         for sample in range(count):
-            previous = self._tool_axis_batch(poses[sample : sample + 1], _rows(errors, np.array([sample])), previous, tolerance,
-                                             coordinates, np.array([sample]))
+            if np.any(q[sample] < low) or np.any(q[sample] > high):  # the other branch of the solution (A < 0, C + 180 deg): from the previous
+                one = np.array([sample])
+                for start in ([q[sample - 1 : sample]] if sample else []) + self._tool_axis_starts():
+                    try:
+                        candidate = self._tool_axis_batch(poses[one], _rows(errors, one), start.copy(), tolerance, coordinates, one)
+                    except (ConvergenceError, SingularPoseError):
+                        continue
+                    if np.all(candidate[0][0] >= low) and np.all(candidate[0][0] <= high):
+                        q[sample], hold[sample] = candidate[0][0], candidate[1][0]
+                        break
+            if sample == 0:
+                continue
+            if hold[sample] >= 0:
+                one = np.array([sample])
+                start = q[one].copy()
+                column = self.actuated_index[hold[sample]]
+                start[0, column] = q[sample - 1, column]
+                q[sample] = self._tool_axis_batch(poses[one], _rows(errors, one), start, tolerance, coordinates, one)[0][0]
+            q[sample, turning] += 2.0 * np.pi * np.round((q[sample - 1, turning] - q[sample, turning]) / (2.0 * np.pi))
+        return q
+
+    def _march_tool_axis(self, poses: np.ndarray, errors: np.ndarray, tolerance: float, coordinates: np.ndarray) -> np.ndarray:
+        """:meth:`_solve_tool_axis` pose after pose, each from the previous solution (then from the home and its quarter turns)."""
+        count = len(poses)
+        q = np.empty((count, self.n_q))
+        starts = self._tool_axis_starts()
+        previous = starts[0]
+        for sample in range(count):
+            one = np.array([sample])
+            for attempt, start in enumerate([previous, *starts]):
+                try:
+                    previous = self._tool_axis_batch(poses[one], _rows(errors, one), start.copy(), tolerance, coordinates, one)[0]
+                    break
+                except (ConvergenceError, SingularPoseError) as exc:
+                    if attempt == len(starts):
+                        raise type(exc)(exc.message.replace("sample 0:", f"sample {sample}:", 1), pose=exc.pose, sample=sample) from None
             q[sample] = previous[0]
         return q
 
+    def _tool_axis_starts(self) -> list[np.ndarray]:
+        """Starts (1, n_q) to try for a tool-axis pose: the home, then the home with each rotary axis a quarter, half and three quarters of a turn on."""
+        home = self._start(None, 1)
+        starts = [home]
+        for joint in np.flatnonzero([self.machine.joint(name).type == "revolute" for name in self.machine.actuated]):
+            for turn in (0.5 * np.pi, np.pi, -0.5 * np.pi):
+                start = home.copy()
+                start[0, self.actuated_index[joint]] += turn
+                starts.append(start)
+        return starts
+
     def _tool_axis_batch(
         self, poses: np.ndarray, errors: np.ndarray, q: np.ndarray, tolerance: float, coordinates: np.ndarray, samples: np.ndarray,
-    ) -> np.ndarray:
-        """:meth:`_solve_tool_axis` of poses from the starts ``q`` (overwritten); ``samples``: their indices in the caller's batch."""
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_solve_tool_axis` of poses from the starts ``q`` (overwritten); ``samples``: their indices in the caller's batch.
+
+        Returns:
+            The configurations and, per pose, the actuated joint held (its index in ``actuated``; -1: none).
+        """
         axes = poses[:, :3, 2]
         rotary = np.array([self.machine.joint(name).type == "revolute" for name in self.machine.actuated])
         turns = self.sensitivity(q, errors[..., 0] if errors.ndim == 3 else errors[:, 0]).actuators[:, 3:, :]  # (N, 3, n_a): each axis
@@ -581,7 +641,7 @@ class Kinematics:
             shown = coordinates[samples[first]]
             raise ConvergenceError(f"sample {int(samples[first])}: inverse kinematics reached the tool axis reversed at {_fmt(shown)}",
                                    pose=shown, sample=int(samples[first]))
-        return q
+        return q, hold
 
     def _start(self, guess: np.ndarray | None, count: int) -> np.ndarray:
         if guess is None:

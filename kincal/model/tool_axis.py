@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from kincal.errors import ConfigError
+
 TOOL_AXIS = ("i", "j", "k")
 """The tool-axis task coordinates: the unit tool axis (tool frame z) in the base frame."""
 HOLD_ANGLE = 1e-9
@@ -48,12 +50,13 @@ def axis_rotations(axes: np.ndarray) -> np.ndarray:
     angle's sine and cosine); for ``a = -e_z`` the half turn about x.
 
     Raises:
-        ValueError: an axis of zero length.
+        ConfigError: an axis of zero length (or not finite).
     """
     a = np.atleast_2d(np.asarray(axes, dtype=float))
     norm = np.linalg.norm(a, axis=1)
     if np.any(norm == 0.0) or not np.all(np.isfinite(norm)):
-        raise ValueError("a tool axis (i, j, k) of zero length has no direction")
+        first = int(np.argmax(~(norm > 0.0) | ~np.isfinite(norm)))
+        raise ConfigError(f"sample {first}: a tool axis (i, j, k) = {tuple(float(v) for v in a[first])} has no direction; expected a vector of non-zero length")
     a = a / norm[:, None]
     w = np.column_stack([-a[:, 1], a[:, 0], np.zeros(len(a))])  # e_z × a
     c = a[:, 2]

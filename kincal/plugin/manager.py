@@ -44,6 +44,8 @@ BUILTIN_PLUGINS = (
     "kincal.instruments.laser_interferometer",
     "kincal.instruments.laser_tracker",
     "kincal.instruments.motion_capture",
+    "kincal.instruments.r_test",
+    "kincal.instruments.sphere_probe",
     "kincal.instruments.touch_probe",
 )
 ENTRY_POINT_GROUP = "kincal"

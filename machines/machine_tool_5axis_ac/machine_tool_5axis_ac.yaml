@@ -28,8 +28,8 @@ tool: tool
 actuated: [x_axis, y_axis, z_axis, a_axis, c_axis]
 task: [x, y, z, i, j, k]
 workspace:                      # the tool point over the table (workpiece frame) and the tool axis
-  center: [0.0, 0.0, 0.05, 0.0, 0.0, 0.55]   # i, j in -1 .. 1, k in 0.1 .. 1 (normalised: a tilt of 0 .. 84 deg)
-  size: [0.24, 0.24, 0.1, 2.0, 2.0, 0.9]
+  center: [0.0, 0.0, 0.05, 0.0, 0.0, 0.5]    # i, j in -1 .. 1, k in 0 .. 1: every tool axis tilted 0 .. 90 deg
+  size: [0.24, 0.24, 0.1, 2.0, 2.0, 1.0]      # (a direction is inside when its ray meets the i j k box)
 home: {x_axis: 0.0, y_axis: 0.0, z_axis: 0.0, a_axis: 45 deg, c_axis: 0.0}   # A away from its singularity at 0
 nc_model:
   extended: [ec0y, eb0z, ea0z]  # the NC's kinematics table has no squareness: strategy C corrects it

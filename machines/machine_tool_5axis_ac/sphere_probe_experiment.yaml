@@ -1,0 +1,42 @@
+# The five-axis machine's rotary axes measured with the spindle probe on a calibration sphere (the
+# NC's probing cycle, as Heidenhain KinematicsOpt or Siemens CYCLE996 do it; units: SI unless a unit
+# is written), with the probe's datasheet noise. See README.md for what it identifies and why.
+kincal_experiment: 1
+machine: machine_tool_5axis_ac
+description: >-
+  The eight ISO 230-7 location errors of A and C and the squareness of Y to X injected into the
+  true machine. A spindle touch probe finds the centre of a sphere on a 60 mm stem 100 mm off the
+  C axis (1 µm per coordinate): A at 0 deg once, then at 30, 60 and 90 deg, each with a full C turn
+  in 30 deg steps (13 samples, C 0 to 360 deg). The probe ball and the sphere have one set of errors
+  (errors: shared). Exact EIJ, the probe's datasheet noise.
+instruments:
+  - label: sp
+    type: sphere_probe
+    errors: shared
+    setups:
+      - {label: a0, sphere: [0.1, 0.0, 0.06], tilt: 0 deg, samples: 1}
+      - {label: a30, sphere: [0.1, 0.0, 0.06], tilt: 30 deg, azimuth: [90 deg, -270 deg], samples: 13}
+      - {label: a60, sphere: [0.1, 0.0, 0.06], tilt: 60 deg, azimuth: [90 deg, -270 deg], samples: 13}
+      - {label: a90, sphere: [0.1, 0.0, 0.06], tilt: 90 deg, azimuth: [90 deg, -270 deg], samples: 13}
+eij:
+  method: exact
+pruning:
+  observability_ratio: 0.01
+# the location errors kept when a cluster is reduced: an A zero offset is a C tilt about X (EA0A ~ EA0C),
+# and the probe ball's place in the spindle a translation of the rotary axes (probe_y, probe_z ~ EY0A, EZ0A)
+preferred: [ex0c, ey0c, ea0c, eb0c, ey0a, ez0a, eb0a, ec0a, ec0y, eb0z, ea0z]
+solver:
+  method: nonlinear
+simulation:
+  true_errors:
+    ex0c: 12 um
+    ey0c: -8 um
+    ea0c: 20 urad
+    eb0c: -15 urad
+    ey0a: 10 um
+    ez0a: -14 um
+    eb0a: 18 urad
+    ec0a: -22 urad
+    ec0y: 25 urad
+  noise: datasheet
+  seed: 1
