@@ -16,10 +16,13 @@ from hypothesis import strategies as st
 from kincal.instruments.ballbar import Ballbar, BallbarSetup
 from kincal.instruments.laser_interferometer import InterferometerSetup, LaserInterferometer
 from kincal.instruments.laser_tracker import LaserTracker, TrackerSetup
+from kincal.instruments.r_test import RTest
+from kincal.instruments.sphere_probe import SphereProbe
 from scipy.spatial.transform import Rotation
 
 from kincal.errors import ConfigError, MeasurementFileError, UnitError
 from kincal.plugin.instrument import Instrument, perpendicular_axes
+from kincal.plugin.sphere_setup import SphereSetup
 
 
 def coordinate(low: float = -1.0, high: float = 1.0) -> st.SearchStrategy[float]:
@@ -39,6 +42,9 @@ def errors_for(instrument: Instrument[Any]) -> st.SearchStrategy[np.ndarray]:
 
 
 BALLBAR = Ballbar({}, "test")
+R_TEST = RTest({}, "test")
+R_TEST_4 = RTest({"sensors": 4}, "test")
+SPHERE_PROBE = SphereProbe({}, "test")
 INTERFEROMETER = LaserInterferometer({}, "test")
 TRACKER = LaserTracker({}, "test")
 
@@ -78,6 +84,16 @@ tracker_blocks = st.fixed_dictionaries(
     }
 )
 
+sphere_blocks = st.fixed_dictionaries(
+    {"label": st.just("S"), "sphere": vectors, "offset": offsets},
+).flatmap(
+    lambda block: st.one_of(
+        st.tuples(coordinate(0.0, math.pi), coordinate(-7.0, 7.0), coordinate(-7.0, 7.0), st.integers(1, 20)).map(
+            lambda t: {**block, "tilt": t[0], "azimuth": [t[1], t[2]], "samples": t[3]}),
+        st.lists(directions, min_size=1, max_size=5).map(lambda axes: {**block, "axes": axes}),
+    )
+)
+
 
 def ballbar_numpy(s: BallbarSetup, p: np.ndarray, r: np.ndarray, e: np.ndarray) -> np.ndarray:
     ball = p + r @ (np.array(s.tool_ball) + e[4:7])
@@ -97,6 +113,21 @@ def tracker_numpy(s: TrackerSetup, p: np.ndarray, r: np.ndarray, e: np.ndarray) 
     nominal = Rotation.from_euler("xyz", s.tracker_rpy).as_matrix()  # extrinsic: Rz Ry Rx
     tracker = nominal @ Rotation.from_euler("XYZ", e[3:6]).as_matrix()  # intrinsic: Rx Ry Rz
     return tracker.T @ (p + r @ (np.array(s.reflector) + e[6:9]) - (np.array(s.tracker_position) + e[0:3]))
+
+
+def sphere_offset_numpy(s: SphereSetup, p: np.ndarray, r: np.ndarray, sphere_error: np.ndarray, offset_error: np.ndarray) -> np.ndarray:
+    """The sphere centre from the spindle point in the tool frame's axes."""
+    return r.T @ (np.array(s.sphere) + sphere_error - p) - (np.array(s.offset) + offset_error)
+
+
+def r_test_numpy(s: SphereSetup, p: np.ndarray, r: np.ndarray, e: np.ndarray, sensors: int = 3) -> np.ndarray:
+    """Three cube edges at sqrt(1/3) from the spindle axis, 120 deg apart from tool x, then the axis: each reads its component."""
+    edges = [[math.sqrt(2 / 3) * math.cos(k * 2 * math.pi / 3), math.sqrt(2 / 3) * math.sin(k * 2 * math.pi / 3), math.sqrt(1 / 3)] for k in range(3)]
+    return np.array([*edges, [0.0, 0.0, 1.0]])[:sensors] @ sphere_offset_numpy(s, p, r, e[0:3], e[3:6])
+
+
+def sphere_probe_numpy(s: SphereSetup, p: np.ndarray, r: np.ndarray, e: np.ndarray) -> np.ndarray:
+    return sphere_offset_numpy(s, p, r, e[3:6], e[0:3])
 
 
 def evaluate(instrument: Instrument[Any], setup: Any, p: np.ndarray, r: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -141,10 +172,13 @@ CASES = [
     (BALLBAR, ballbar_blocks, ballbar_numpy),
     (INTERFEROMETER, interferometer_blocks, interferometer_numpy),
     (TRACKER, tracker_blocks, tracker_numpy),
+    (R_TEST, sphere_blocks, r_test_numpy),
+    (R_TEST_4, sphere_blocks, lambda *args: r_test_numpy(*args, sensors=4)),
+    (SPHERE_PROBE, sphere_blocks, sphere_probe_numpy),
 ]
 
 
-@pytest.mark.parametrize(("instrument", "blocks", "reference"), CASES, ids=[i.name for i, _, _ in CASES])
+@pytest.mark.parametrize(("instrument", "blocks", "reference"), CASES, ids=[f"{i.name}{i.reading_size}" if i.name == "r_test" else i.name for i, _, _ in CASES])
 def test_measurement_equals_numpy(instrument: Instrument[Any], blocks: Any, reference: Any) -> None:
     @given(block=blocks, p=vectors.map(np.array), r=rotations, e=errors_for(instrument))
     def check(block: dict[str, Any], p: np.ndarray, r: np.ndarray, e: np.ndarray) -> None:
@@ -154,7 +188,7 @@ def test_measurement_equals_numpy(instrument: Instrument[Any], blocks: Any, refe
     check()
 
 
-@pytest.mark.parametrize(("instrument", "blocks", "reference"), CASES, ids=[i.name for i, _, _ in CASES])
+@pytest.mark.parametrize(("instrument", "blocks", "reference"), CASES, ids=[f"{i.name}{i.reading_size}" if i.name == "r_test" else i.name for i, _, _ in CASES])
 def test_jacobian_equals_central_differences(instrument: Instrument[Any], blocks: Any, reference: Any) -> None:
     @given(block=blocks, p=vectors.map(np.array), r=rotations, e=errors_for(instrument))
     def check(block: dict[str, Any], p: np.ndarray, r: np.ndarray, e: np.ndarray) -> None:
@@ -454,3 +488,55 @@ def test_tracker_file_missing_column(tmp_path: Path) -> None:
         TRACKER.read(path, setup)
     path.write_text("sample,z,y,x\n0,3,2,1\n")  # columns in any order
     np.testing.assert_array_equal(TRACKER.read(path, setup), [[1.0, 2.0, 3.0]])
+
+
+# --- the R-test and the sphere probe (a sphere on the table read from the spindle) ---------------
+
+
+def test_r_test_nest_is_three_orthogonal_cube_edges() -> None:
+    n = R_TEST_4.directions
+    np.testing.assert_allclose(n[:3] @ n[:3].T, np.eye(3), atol=1e-15)
+    np.testing.assert_allclose(n[:3, 2], math.sqrt(1 / 3), atol=1e-15)
+    assert math.degrees(math.acos(n[0, 2])) == pytest.approx(54.7356, abs=1e-4)
+    np.testing.assert_array_equal(n[3], [0, 0, 1])
+    assert R_TEST.columns == ("s1", "s2", "s3") and R_TEST_4.columns == ("s1", "s2", "s3", "s4") and RTest.reading_size == 3
+
+
+@pytest.mark.parametrize("instrument", [R_TEST, SPHERE_PROBE], ids=["r_test", "sphere_probe"])
+def test_sphere_setups_read_zero_at_their_commands(instrument: Instrument[Any]) -> None:
+    """The commanded poses put the spindle point on the sphere with the set-up's tool axes: a tilt of 30 deg, a full turn of azimuth."""
+    setup = instrument.parse_setup({"label": "S", "sphere": [0.1, 0, 0.06], "offset": [0, 0, -0.02], "tilt": "30 deg",
+                                    "azimuth": ["0 deg", "360 deg"], "samples": 13}, "test")
+    poses = instrument.poses(setup)
+    phi = np.radians(np.arange(0.0, 361.0, 30.0))
+    np.testing.assert_allclose(poses[:, :3, 2], np.column_stack([0.5 * np.cos(phi), 0.5 * np.sin(phi), np.full(13, math.cos(math.radians(30)))]),
+                               atol=1e-15)
+    np.testing.assert_allclose(poses[:, :3, 3] + poses[:, :3, 2] * -0.02, np.tile([0.1, 0, 0.06], (13, 1)), atol=1e-15)
+    np.testing.assert_allclose(instrument.evaluate(setup, poses, np.zeros(6)), 0.0, atol=1e-15)
+    # a sphere 10 µm off along base x reads, in the tool frame, R^T (10 µm, 0, 0)
+    shifted = instrument.evaluate(setup, poses, np.array([10e-6, 0, 0, 0, 0, 0] if instrument is R_TEST else [0, 0, 0, 10e-6, 0, 0]))
+    expected = np.einsum("nji,j->ni", poses[:, :3, :3], [10e-6, 0, 0])
+    np.testing.assert_allclose(shifted, expected @ R_TEST.directions.T if instrument is R_TEST else expected, atol=1e-17)
+
+
+@pytest.mark.parametrize(
+    ("change", "error", "message"),
+    [
+        ({"axes": [[0, 0, 1]]}, ConfigError, r"^test: give the tool axes as exactly one of 'axes' \(a list of \[i, j, k\]\) or 'tilt'"),
+        ({"tilt": None, "axes": [[0, 0, 0]]}, ConfigError, r"^test: axes\[0\]: a tool axis of zero length has no direction"),
+        ({"tilt": "200 deg"}, ConfigError, r"^test: tilt: a tilt of 200 deg; expected 0 \.\. 180 deg"),
+        ({"tilt": "30 mm"}, UnitError, r"^test: tilt: 'mm' is not a unit of angle"),
+        ({"samples": 0}, ConfigError, r"^test: samples: expected a whole number >= 1, got 0"),
+        ({"nest": [0, 0, 0]}, ConfigError, r"^test: nest: unknown key 'nest'; accepted: label, sphere, offset, tilt, azimuth, samples, axes$"),
+    ],
+)
+def test_sphere_setup_errors(change: dict[str, Any], error: type[Exception], message: str) -> None:
+    block = {"label": "S", "sphere": [0.1, 0, 0.06], "tilt": "30 deg", "samples": 4, **change}
+    block = {k: v for k, v in block.items() if v is not None}
+    with pytest.raises(error, match=message):
+        R_TEST.parse_setup(block, "test")
+
+
+def test_r_test_sensor_count_is_checked() -> None:
+    with pytest.raises(ConfigError, match=r"^exp\.yaml: instruments\[0\]\.options\.sensors: an R-test nest has 3 or 4 sensors, got 5; accepted: 3, 4$"):
+        RTest({"sensors": 5}, "exp.yaml: instruments[0].options")
