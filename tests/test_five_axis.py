@@ -13,9 +13,11 @@ import pytest
 from conftest import MACHINES
 
 from kincal import Kinematics, load_machine
+from kincal.compensation.residual_error import compare_strategies
+from kincal.compensation.trajectory_files import read_trajectory
 from kincal.errors import MachineDefinitionError
 from kincal.model.task_poses import poses_from_task
-from kincal.model.tool_axis import axis_rotations
+from kincal.model.tool_axis import POLE_ANGLE, angle_between, axis_rotations
 
 MACHINE = MACHINES / "machine_tool_5axis_ac" / "machine_tool_5axis_ac.yaml"
 
@@ -106,3 +108,38 @@ def test_a_wrong_tool_axis_task_is_refused(tmp_path, task, message):
     (tmp_path / "m.yaml").write_text(text.replace("urdf: machine_tool_5axis_ac.urdf", "urdf: m.urdf"))
     with pytest.raises(MachineDefinitionError, match=message):
         load_machine(tmp_path / "m.yaml")
+
+
+def test_near_the_pole_c_is_held_and_the_tool_point_exact(five_axis):
+    """A tool axis 0.1 mrad from the C axis (within the pole angle): C stays at its previous command (40 deg), the tool point is
+    met to 1e-15 m and the tool axis within twice the tilt; at 1 mrad (outside it) C turns to the target's azimuth (the nearer branch), exactly."""
+    machine, kinematics = five_axis
+    ic = machine.moving_joints.index("c_axis")
+    previous = joints(machine, np.array([np.radians(20.0)]), np.array([np.radians(40.0)]))
+    for tilt, held in ((1e-4, True), (1e-3, False)):
+        assert (tilt <= POLE_ANGLE) == held
+        target = kinematics.tool_pose(joints(machine, np.array([tilt]), np.array([np.radians(-100.0)])))
+        poses = np.concatenate([kinematics.tool_pose(previous), target])
+        solved = kinematics.solve_inverse(poses, check_workspace=False)
+        reached = kinematics.tool_pose(solved)[1]
+        np.testing.assert_allclose(reached[:3, 3], target[0, :3, 3], atol=1e-15)
+        angle = angle_between(reached[None, :3, 2], target[:, :3, 2])[0]
+        if held:
+            assert solved[1, ic] == pytest.approx(np.radians(40.0), abs=1e-15) and tilt * 0.5 < angle <= 2 * tilt
+        else:
+            # the branch nearer the previous C = 40 deg: A = -1 mrad, C = -100 + 180 = 80 deg (not A = +1 mrad, C = -100 deg)
+            assert solved[1, ic] == pytest.approx(np.radians(80.0), abs=1e-9) and angle < 1e-14
+            assert solved[1, machine.moving_joints.index("a_axis")] == pytest.approx(-1e-3, abs=1e-12)
+
+
+def test_compensation_lowers_the_position_and_tool_axis_errors_of_a_full_c_turn(example_result):
+    """The noise-free R-test's identification: on a full C turn at A = 45 deg (73 poses) strategy A and C leave the tool point within
+    2 µm and 1 nm and the tool axis within 1e-6 µrad, from 24.6 µm and 21.3 µrad uncompensated."""
+    result = example_result(MACHINE.parent / "r_test_experiment.yaml")
+    trajectory = read_trajectory(MACHINE.parent / "c_turn_a45.csv", result.experiment.machine)
+    residuals = {r.compensation.strategy: r.targets for r in compare_strategies(result, ("none", "A", "C"), validation=20,
+                                                                                 targets=trajectory.targets(result.kinematics))}
+    assert residuals["none"].position_max == pytest.approx(24.6e-6, rel=0.01)
+    assert residuals["none"].rotation_max == pytest.approx(21.3e-6, rel=0.01)
+    assert residuals["A"].position_max < 2e-6 and residuals["A"].rotation_max < 1e-12
+    assert residuals["C"].position_max < 1e-9 and residuals["C"].rotation_max < 1e-12  # first order: the rest is second order

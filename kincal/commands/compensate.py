@@ -161,10 +161,11 @@ def report_outputs(folder: Path, identification: Identification, compensation: C
 
 def print_residuals(results: list) -> None:
     """The residual table, µm: radial error on each circle (p-v / rms), validation position error (rms / max),
-    and on the trajectory the position error (rms / max) and the largest rotation error (µrad)."""
+    and on the trajectory the position error (rms / max) and the largest rotation error (µrad; a tool-axis task: of the tool axis)."""
     circles = list(results[0].circles)
     header = "".join(f"{c + ' p-v/rms':>22}" for c in circles)
-    header += f"{'validation rms/max':>22}" + (f"{'trajectory rms/max':>22}{'rot max µrad':>14}" if results[0].targets is not None else "")
+    angle = "axis max µrad" if any(c in ("i", "j", "k") for c in results[0].compensation.machine.task) else "rot max µrad"  # the tool axis's error
+    header += f"{'validation rms/max':>22}" + (f"{'trajectory rms/max':>22}{angle:>14}" if results[0].targets is not None else "")
     print(f"\nresidual error (µm), tool point, true machine\n  {'strategy':<28}{header}")
     for result in results:
         cells = "".join(f"{r.peak_to_valley * 1e6:>13.3f} /{r.rms * 1e6:>7.3f}" for r in result.circles.values())

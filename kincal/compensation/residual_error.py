@@ -40,6 +40,7 @@ from kincal.model.kinematics import Kinematics
 from kincal.model.machine import Machine
 from kincal.model.spatial import rotation_error
 from kincal.model.task_poses import poses_from_task
+from kincal.model.tool_axis import angle_between, has_tool_axis
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ class PoseResidual:
 
     Attributes:
         position: (N,) ``|p_actual - p_target|``, m.
-        rotation: (N,) the angle of ``R_actual R_target^T``, rad.
+        rotation: (N,) the angle of ``R_actual R_target^T`` (a tool-axis task: between the tool axes), rad.
     """
 
     position: np.ndarray
@@ -225,12 +226,16 @@ def position_errors(nc: NcModel, poses: np.ndarray, e_true: np.ndarray, guess: n
 def pose_errors(nc: NcModel, targets: Targets, e_true: np.ndarray) -> PoseResidual:
     """The tool pose error on ``targets`` (tool poses or joint targets) when the NC drives the true machine.
 
-    ``position = |p_actual - p_target|``, ``rotation = |log(R_actual R_target^T)|``, the true
-    machine's motion simulated exactly (:func:`actual_poses`).
+    ``position = |p_actual - p_target|``, ``rotation = |log(R_actual R_target^T)|`` (a tool-axis task
+    ``i j k``: the angle between the actual and the target tool axis, the rotation about it being free),
+    the true machine's motion simulated exactly (:func:`actual_poses`).
     """
     actual = actual_poses(nc, targets.poses, e_true, targets.guess)
     position = np.linalg.norm(actual[:, :3, 3] - targets.poses[:, :3, 3], axis=1)
-    rotation = np.linalg.norm(rotation_error(targets.poses[:, :3, :3], actual[:, :3, :3]), axis=1)
+    if has_tool_axis(nc.kinematics.machine.task):
+        rotation = angle_between(actual[:, :3, 2], targets.poses[:, :3, 2])
+    else:
+        rotation = np.linalg.norm(rotation_error(targets.poses[:, :3, :3], actual[:, :3, :3]), axis=1)
     return PoseResidual(position, rotation)
 
 

@@ -3,7 +3,7 @@
 - **Trajectory** (CSV, input), in one of two forms, told apart by the header:
 
   - *tool poses*: columns the machine's task coordinates (``x,y,z`` in m, ``rx,ry,rz``
-    rotation-vector components in rad);
+    rotation-vector components in rad, or the tool axis ``i,j,k``, unitless, normalised when read);
   - *joint targets*: columns exactly the machine's actuated joints (URDF names; m for a
     prismatic joint, rad for a revolute one), what a robot program means by "go to these joint
     values". The target is the pose the *nominal* kinematics promises there,
@@ -13,7 +13,8 @@
   Optionally ``sample`` (0, 1, ...); ``#`` comments, of which a ``units`` comment
   (``# units: x=m, elbow_joint=rad``) must give each column its SI unit.
 - **Commands** (CSV, output): ``sample``, the target's task coordinates, the actuator
-  commands (one column per actuated joint, m or rad) and the correction ``d_<task>``. A command
+  commands (one column per actuated joint, m or rad) and the correction ``d_<task>`` (of a tool
+  axis: ``d_θ × a``, the change of the target axis). A command
   file is itself a valid trajectory of tool poses, and compensating it again gives the same
   commands (its ``d_`` columns are ignored; a serial machine's inverse kinematics starts at its
   commands, which keeps the branch). It is written whole or not at all, never over
@@ -36,6 +37,7 @@ from kincal.files.output_files import exact_number, write_output
 from kincal.model.kinematics import TASK_INDEX, Kinematics
 from kincal.model.machine import Machine
 from kincal.model.task_poses import poses_from_task
+from kincal.model.tool_axis import TOOL_AXIS, has_tool_axis
 
 COMMANDS_MARKER = "# kincal compensated commands"
 TRAJECTORY_FORMS = ("task", "joint")
@@ -130,8 +132,8 @@ def command_columns(machine: Machine) -> tuple[str, ...]:
 
 
 def column_units(machine: Machine) -> dict[str, str]:
-    """The SI unit of every column a trajectory or command file may have (``m`` or ``rad``)."""
-    task = {c: ("rad" if c.startswith("r") else "m") for c in machine.task}
+    """The SI unit of every column a trajectory or command file may have (``m``, ``rad``, or ``1`` for a tool axis ``i j k``)."""
+    task = {c: ("rad" if c.startswith("r") else "1" if c in TOOL_AXIS else "m") for c in machine.task}
     joints = {j.name: ("m" if j.type == "prismatic" else "rad") for j in machine.joints if j.name in machine.actuated}
     return {**task, **joints, **{f"d_{c}": unit for c, unit in task.items()}}
 
@@ -261,8 +263,13 @@ def commands_text(
         "# units: " + ", ".join(f"{name}={units[name]}" for name in header[1:]),
         ",".join(header),
     ]
-    rows = [TASK_INDEX[c] for c in machine.task]
-    for k, (target, command, d) in enumerate(zip(task, commands, corrections[:, rows])):
+    if has_tool_axis(machine.task):  # the tool axis's correction: the change d_θ × a of the target axis a (unitless)
+        axes = poses_from_task(machine.task, task)[:, :3, 2]
+        full = np.concatenate([corrections[:, :3], np.cross(corrections[:, 3:], axes)], axis=1)
+        shown = full[:, [("x", "y", "z", *TOOL_AXIS).index(c) for c in machine.task]]
+    else:
+        shown = corrections[:, [TASK_INDEX[c] for c in machine.task]]
+    for k, (target, command, d) in enumerate(zip(task, commands, shown)):
         lines.append(",".join([str(k), *(exact_number(v) for v in (*target, *command, *d))]))
     return "\n".join(lines) + "\n"
 

@@ -37,7 +37,7 @@ from kincal.model.compiled import compile_function
 from kincal.model.machine import Machine
 from kincal.model.mobility import check_mobility, closure_rows_function
 from kincal.model.spatial import Pose, compose, inverse, rot_axis, rot_x, rot_y, rot_z, rotation_error, vee_antisymmetric
-from kincal.model.tool_axis import HOLD_ANGLE, TOOL_AXIS, has_tool_axis
+from kincal.model.tool_axis import POLE_ANGLE, TOOL_AXIS, has_tool_axis
 
 TASK_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5, "i": 3, "j": 4, "k": 5}
 """The row of the tool twist (translation, then rotation, base frame) each task coordinate commands; the tool axis
@@ -534,8 +534,9 @@ class Kinematics:
         ``guess`` every pose is solved from its own start.
 
         An actuated revolute joint whose axis (base frame, at the start) is within
-        :data:`~kincal.model.tool_axis.HOLD_ANGLE` of the target tool axis only turns the tool about
-        itself: it is held at its start value, the other joints solved by least squares.
+        :data:`~kincal.model.tool_axis.POLE_ANGLE` of the target tool axis (the pole) barely turns the
+        tool axis: it is held at its start value, the other joints solved by least squares
+        (:meth:`_gauss_newton`: the position exactly, the tool axis within the pole angle).
 
         Raises:
             ConvergenceError, SingularPoseError: as :meth:`solve_inverse`; the tool axis reached
@@ -617,20 +618,22 @@ class Kinematics:
         rotary = np.array([self.machine.joint(name).type == "revolute" for name in self.machine.actuated])
         turns = self.sensitivity(q, errors[..., 0] if errors.ndim == 3 else errors[:, 0]).actuators[:, 3:, :]  # (N, 3, n_a): each axis
         off_axis = np.linalg.norm(np.cross(np.swapaxes(turns, 1, 2), axes[:, None, :]), axis=2)  # |w_m × a_t| (N, n_a)
-        held = np.where(rotary & (np.linalg.norm(turns, axis=1) > 0.5) & (off_axis <= HOLD_ANGLE), 1, 0)
+        held = np.where(rotary & (np.linalg.norm(turns, axis=1) > 0.5) & (off_axis <= POLE_ANGLE), 1, 0)
         hold = np.where(held.any(axis=1), np.argmax(held, axis=1), -1)
         for joint in np.unique(hold):
             group = np.flatnonzero(hold == joint)
-            unknowns = np.arange(self.n_q) if joint < 0 else np.delete(np.arange(self.n_q), self.actuated_index[joint])
             part = q[group]
             rotations, positions = poses[group, :3, :3], poses[group, :3, 3:4]
             group_errors = _rows(errors, group)
+            if joint >= 0:  # at the pole: the held axis fixed, the others by Gauss-Newton (the tool axis in least squares)
+                self._gauss_newton(part, np.delete(np.arange(self.n_q), self.actuated_index[joint]), group_errors, rotations, positions,
+                                   coordinates[samples[group]])
+                q[group] = part
+                continue
             jacobian = self._newton(
-                part, unknowns,
-                lambda x, rows, r=rotations, p=positions, g=group_errors: [
-                    value if k == 0 else value[:, :, unknowns]
-                    for k, value in enumerate(self._evaluate(self.inverse_step_function, len(rows), x[rows, :, None], _rows(g, rows), r[rows], p[rows]))
-                ],
+                part, np.arange(self.n_q),
+                lambda x, rows, r=rotations, p=positions, g=group_errors: self._evaluate(
+                    self.inverse_step_function, len(rows), x[rows, :, None], _rows(g, rows), r[rows], p[rows]),
                 tolerance, "inverse kinematics did not converge (unreachable pose?)", coordinates[samples[group]],
             )
             self._check_conditioning(jacobian, coordinates[samples[group]], "inverse kinematics")
@@ -642,6 +645,30 @@ class Kinematics:
             raise ConvergenceError(f"sample {int(samples[first])}: inverse kinematics reached the tool axis reversed at {_fmt(shown)}",
                                    pose=shown, sample=int(samples[first]))
         return q, hold
+
+    def _gauss_newton(
+        self, q: np.ndarray, unknowns: np.ndarray, errors: np.ndarray, rotations: np.ndarray, positions: np.ndarray, shown: np.ndarray,
+        max_iterations: int = 40,
+    ) -> None:
+        """Least squares of the inverse kinematics' residual over the columns ``unknowns`` of ``q`` (in place), for poses at the pole.
+
+        ``dq = -J^+ r`` until the step is at round-off (1e-13 of the coordinates' size): the position
+        is met exactly (the linear axes reach it at any rotary position), the tool axis as nearly as
+        the axes left free can turn it.
+
+        Raises:
+            ConvergenceError: the steps do not shrink (the sample is named).
+        """
+        for _ in range(max_iterations):
+            residual, derivative = self._evaluate(self.inverse_step_function, len(q), q[:, :, None], errors, rotations, positions)
+            delta = (np.linalg.pinv(derivative[:, :, unknowns]) @ -residual)[:, :, 0]
+            largest = np.max(np.abs(delta), axis=1, keepdims=True)
+            delta *= np.minimum(1.0, 0.5 / np.maximum(largest, 1e-300))
+            q[:, unknowns] += delta
+            if np.all(largest[:, 0] <= 1e-13 * (1.0 + np.max(np.abs(q), axis=1))):
+                return
+        first = int(np.argmax(largest[:, 0] > 1e-13 * (1.0 + np.max(np.abs(q), axis=1))))
+        raise ConvergenceError(f"sample {first}: inverse kinematics at the pole did not converge at {_fmt(shown[first])}", pose=shown[first], sample=first)
 
     def _start(self, guess: np.ndarray | None, count: int) -> np.ndarray:
         if guess is None:

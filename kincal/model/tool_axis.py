@@ -14,11 +14,16 @@ the stereographic coordinates of ``a`` seen from ``-a_t``, zero at ``a = a_t`` o
 alone holds at ``-a_t`` too) and equal to ``u · a, v · a`` to first order there: two equations for
 the two degrees of freedom of a direction, so that ``x y z i j k`` are five commands for five axes.
 
-**The machine's own singularity.** Where the target axis is parallel to a rotary axis of the
-machine (a table-table A/C machine at A = 0: the C axis is the tool axis) that rotary axis only
-turns the tool about itself and the task does not determine it. :data:`HOLD_ANGLE` decides
-when: the rotary axis is then held at its previous command (the start of the solve: the previous
-pose of a trajectory), so that a path through the singularity keeps C continuous.
+**The machine's own singularity (the pole).** Where the target axis is parallel to a rotary axis
+of the machine (a table-table A/C machine at A = 0: the C axis is the tool axis) that rotary axis
+only turns the tool about itself and the task does not determine it; near there it is determined
+but ill-conditioned (a tool axis 20 µrad from the pole fixes C, which a 20 µrad change of the
+target turns by up to 180 deg). As an NC's pole handling does (Siemens' pole limit), a rotary
+axis within :data:`POLE_ANGLE` of the target tool axis is held at its previous command (the
+start of the solve: the previous pose of a path), so that a path through the pole keeps C
+continuous; the other axes put the tool point on the target exactly and the tool axis as near as
+they can: within ``2 · POLE_ANGLE`` of it, and exactly on it at the pole itself. A compensated
+NC's pole moves with the rotary axes' tilts (tens of µrad): the pole angle is well above them.
 """
 
 from __future__ import annotations
@@ -29,8 +34,8 @@ from kincal.errors import ConfigError
 
 TOOL_AXIS = ("i", "j", "k")
 """The tool-axis task coordinates: the unit tool axis (tool frame z) in the base frame."""
-HOLD_ANGLE = 1e-9
-"""A rotary axis within this angle (rad) of parallel to the target tool axis is held at its previous command."""
+POLE_ANGLE = 2e-4
+"""A rotary axis within this angle (rad, 41 arcsec) of the target tool axis is held at its previous command (the pole)."""
 
 
 def has_tool_axis(task: tuple[str, ...]) -> bool:
