@@ -218,6 +218,16 @@ class Kinematics:
         )
 
     @cached_property
+    def joint_axes_function(self) -> ca.Function:
+        """``(q, e) -> w`` (3 x n_a): the tool's rotation per unit of each actuated joint, base frame (a revolute joint: its axis).
+
+        The direct derivative, passive joints held: the pole test of a tool-axis task (:meth:`_tool_axis_batch`).
+        """
+        r, p = self.tool_expression
+        twist = _twist_jacobian(r, p, self._subset(self.actuated_index))
+        return self._function("joint_axes", [self.q, self.e], [twist[3:, :]], ["q", "e"], ["w"])
+
+    @cached_property
     def sensitivity_function(self) -> ca.Function:
         """``(q, e) -> (A, B, C, D)`` with ``A = dh/du``, ``B = dh/d(a, e)``, ``C = dT/du``, ``D = dT/d(a, e)``."""
         z = ca.vertcat(self._subset(self.actuated_index), self.e)
@@ -524,14 +534,13 @@ class Kinematics:
     ) -> np.ndarray:
         """Inverse kinematics of a tool-axis task (:mod:`kincal.model.tool_axis`), in pose order.
 
-        Without ``guess`` the poses are a path, and each pose continues the previous one: all are
-        solved together from the home, then, in order, a rotary axis without limits is moved by
-        whole turns to the nearest of its previous value (a full C turn ends at 360 deg, not 0), and
-        at the machine's singularity the rotary axis the task does not determine is held at its
-        previous command (the pose solved again with it there). Should the solve from the home fail
-        at a pose, every pose is solved from the previous solution instead (then from the home and
-        from the home with each rotary axis a quarter, half and three quarters of a turn on). With
-        ``guess`` every pose is solved from its own start.
+        Every pose is solved from the start (``guess``, else the home) by Newton, all together; a pose
+        that does not converge, reaches the tool axis reversed or lands outside a joint's limits (the
+        other branch of a table-table machine, A < 0 and C + 180 deg) is solved again from the start
+        with each rotary axis a quarter, half and three quarters of a turn on, until one lands
+        within the limits. Without ``guess`` the poses are then a path, in order: a rotary axis
+        without limits is moved by whole turns to the nearest of its previous value (a full C turn
+        ends at 360 deg, not 0), and at the pole the held axis keeps its previous command.
 
         An actuated revolute joint whose axis (base frame, at the start) is within
         :data:`~kincal.model.tool_axis.POLE_ANGLE` of the target tool axis (the pole) barely turns the
@@ -539,136 +548,109 @@ class Kinematics:
         (:meth:`_gauss_newton`: the position exactly, the tool axis within the pole angle).
 
         Raises:
-            ConvergenceError, SingularPoseError: as :meth:`solve_inverse`; the tool axis reached
-                reversed (``a · a_t < 0``) is a ``ConvergenceError``.
+            ConvergenceError: no start reaches a pose (the first such sample is named).
+            SingularPoseError: as :meth:`solve_inverse`.
         """
         count = len(poses)
         errors = self._errors(e, count)
+        start = self._start(guess, count)
+        q, hold = self._tool_axis_starts_solve(poses, errors, start, tolerance, coordinates)
         if guess is not None:
-            return self._tool_axis_batch(poses, errors, self._start(guess, count), tolerance, coordinates, np.arange(count))[0]
-        try:
-            q, hold = self._tool_axis_batch(poses, errors, self._start(None, count), tolerance, coordinates, np.arange(count))
-        except (ConvergenceError, SingularPoseError):
-            return self._march_tool_axis(poses, errors, tolerance, coordinates)
+            return q
         joints = [self.machine.joint(name) for name in self.machine.moving_joints]
-        limited = np.array([joint.limits is not None for joint in joints])
-        low = np.array([joint.limits[0] if joint.limits else -np.inf for joint in joints]) - 1e-9
-        high = np.array([joint.limits[1] if joint.limits else np.inf for joint in joints]) + 1e-9
-        turning = np.flatnonzero(np.array([joint.type == "revolute" for joint in joints]) & ~limited)
-        for sample in range(count):
-            if np.any(q[sample] < low) or np.any(q[sample] > high):  # the other branch of the solution (A < 0, C + 180 deg): from the previous
+        turning = np.flatnonzero([joint.type == "revolute" and joint.limits is None for joint in joints])
+        for sample in range(1, count):
+            if hold[sample] >= 0:  # at the pole: the held axis at its previous command, the others again
                 one = np.array([sample])
-                for start in ([q[sample - 1 : sample]] if sample else []) + self._tool_axis_starts():
-                    try:
-                        candidate = self._tool_axis_batch(poses[one], _rows(errors, one), start.copy(), tolerance, coordinates, one)
-                    except (ConvergenceError, SingularPoseError):
-                        continue
-                    if np.all(candidate[0][0] >= low) and np.all(candidate[0][0] <= high):
-                        q[sample], hold[sample] = candidate[0][0], candidate[1][0]
-                        break
-            if sample == 0:
-                continue
-            if hold[sample] >= 0:
-                one = np.array([sample])
-                start = q[one].copy()
                 column = self.actuated_index[hold[sample]]
-                start[0, column] = q[sample - 1, column]
-                q[sample] = self._tool_axis_batch(poses[one], _rows(errors, one), start, tolerance, coordinates, one)[0][0]
+                if abs(q[sample, column] - q[sample - 1, column]) > 1e-15:
+                    again = q[one].copy()
+                    again[0, column] = q[sample - 1, column]
+                    q[one] = self._tool_axis_starts_solve(poses[one], _rows(errors, one), again, tolerance, coordinates[one])[0]
             q[sample, turning] += 2.0 * np.pi * np.round((q[sample - 1, turning] - q[sample, turning]) / (2.0 * np.pi))
         return q
 
-    def _march_tool_axis(self, poses: np.ndarray, errors: np.ndarray, tolerance: float, coordinates: np.ndarray) -> np.ndarray:
-        """:meth:`_solve_tool_axis` pose after pose, each from the previous solution (then from the home and its quarter turns)."""
+    def _tool_axis_starts_solve(
+        self, poses: np.ndarray, errors: np.ndarray, start: np.ndarray, tolerance: float, coordinates: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_solve_tool_axis` from ``start`` (N, n_q), then its quarter turns: the configurations and the held joint per pose (-1: none)."""
         count = len(poses)
-        q = np.empty((count, self.n_q))
-        starts = self._tool_axis_starts()
-        previous = starts[0]
-        for sample in range(count):
-            one = np.array([sample])
-            for attempt, start in enumerate([previous, *starts]):
-                try:
-                    previous = self._tool_axis_batch(poses[one], _rows(errors, one), start.copy(), tolerance, coordinates, one)[0]
-                    break
-                except (ConvergenceError, SingularPoseError) as exc:
-                    if attempt == len(starts):
-                        raise type(exc)(exc.message.replace("sample 0:", f"sample {sample}:", 1), pose=exc.pose, sample=sample) from None
-            q[sample] = previous[0]
-        return q
-
-    def _tool_axis_starts(self) -> list[np.ndarray]:
-        """Starts (1, n_q) to try for a tool-axis pose: the home, then the home with each rotary axis a quarter, half and three quarters of a turn on."""
-        home = self._start(None, 1)
-        starts = [home]
+        joints = [self.machine.joint(name) for name in self.machine.moving_joints]
+        low = np.array([joint.limits[0] if joint.limits else -np.inf for joint in joints]) - 1e-9
+        high = np.array([joint.limits[1] if joint.limits else np.inf for joint in joints]) + 1e-9
+        shifts = [np.zeros(self.n_q)]
         for joint in np.flatnonzero([self.machine.joint(name).type == "revolute" for name in self.machine.actuated]):
             for turn in (0.5 * np.pi, np.pi, -0.5 * np.pi):
-                start = home.copy()
-                start[0, self.actuated_index[joint]] += turn
-                starts.append(start)
-        return starts
+                shift = np.zeros(self.n_q)
+                shift[self.actuated_index[joint]] = turn
+                shifts.append(shift)
+        q, hold = start.copy(), np.full(count, -1)
+        reached, inside = np.zeros(count, dtype=bool), np.zeros(count, dtype=bool)
+        for shift in shifts:
+            pending = np.flatnonzero(~inside)
+            if not pending.size:
+                break
+            trial, trial_hold, ok = self._tool_axis_batch(poses[pending], _rows(errors, pending), start[pending] + shift, tolerance)
+            within = ok & np.all((trial >= low) & (trial <= high), axis=1)
+            better = within | (ok & ~reached[pending])
+            q[pending[better]], hold[pending[better]] = trial[better], trial_hold[better]
+            reached[pending[ok]] = True
+            inside[pending[within]] = True
+        if not reached.all():
+            first = int(np.argmin(reached))
+            raise ConvergenceError(f"sample {first}: inverse kinematics did not converge (unreachable pose?) at {_fmt(coordinates[first])}",
+                                   pose=coordinates[first], sample=first)
+        free = np.flatnonzero(hold < 0)
+        if free.size:
+            _, jacobian = self._evaluate(self.inverse_step_function, free.size, q[free, :, None], _rows(errors, free), poses[free, :3, :3],
+                                         poses[free, :3, 3:4])
+            self._check_conditioning(jacobian, coordinates[free], "inverse kinematics")
+        return q, hold
 
     def _tool_axis_batch(
-        self, poses: np.ndarray, errors: np.ndarray, q: np.ndarray, tolerance: float, coordinates: np.ndarray, samples: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_solve_tool_axis` of poses from the starts ``q`` (overwritten); ``samples``: their indices in the caller's batch.
+        self, poses: np.ndarray, errors: np.ndarray, q: np.ndarray, tolerance: float, max_iterations: int = 40,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Newton (Gauss-Newton with the held axis fixed, at the pole) from ``q`` (overwritten), without raising.
 
         Returns:
-            The configurations and, per pose, the actuated joint held (its index in ``actuated``; -1: none).
+            The configurations, the actuated joint held per pose (its index in ``actuated``; -1: none), and which poses
+            converged with the tool axis the right way round.
         """
         axes = poses[:, :3, 2]
         rotary = np.array([self.machine.joint(name).type == "revolute" for name in self.machine.actuated])
-        turns = self.sensitivity(q, errors[..., 0] if errors.ndim == 3 else errors[:, 0]).actuators[:, 3:, :]  # (N, 3, n_a): each axis
+        (turns,) = self._evaluate(self.joint_axes_function, len(q), q[:, :, None], errors)  # (N, 3, n_a): each axis
         off_axis = np.linalg.norm(np.cross(np.swapaxes(turns, 1, 2), axes[:, None, :]), axis=2)  # |w_m × a_t| (N, n_a)
-        held = np.where(rotary & (np.linalg.norm(turns, axis=1) > 0.5) & (off_axis <= POLE_ANGLE), 1, 0)
+        held = rotary & (np.linalg.norm(turns, axis=1) > 0.5) & (off_axis <= POLE_ANGLE)
         hold = np.where(held.any(axis=1), np.argmax(held, axis=1), -1)
-        for joint in np.unique(hold):
-            group = np.flatnonzero(hold == joint)
-            part = q[group]
-            rotations, positions = poses[group, :3, :3], poses[group, :3, 3:4]
-            group_errors = _rows(errors, group)
-            if joint >= 0:  # at the pole: the held axis fixed, the others by Gauss-Newton (the tool axis in least squares)
-                self._gauss_newton(part, np.delete(np.arange(self.n_q), self.actuated_index[joint]), group_errors, rotations, positions,
-                                   coordinates[samples[group]])
-                q[group] = part
-                continue
-            jacobian = self._newton(
-                part, np.arange(self.n_q),
-                lambda x, rows, r=rotations, p=positions, g=group_errors: self._evaluate(
-                    self.inverse_step_function, len(rows), x[rows, :, None], _rows(g, rows), r[rows], p[rows]),
-                tolerance, "inverse kinematics did not converge (unreachable pose?)", coordinates[samples[group]],
-            )
-            self._check_conditioning(jacobian, coordinates[samples[group]], "inverse kinematics")
-            q[group] = part
-        reached = np.einsum("ni,ni->n", self.tool_pose(q, errors[..., 0] if errors.ndim == 3 else errors[:, 0])[:, :3, 2], axes)
-        if np.any(reached < 0.0):
-            first = int(np.argmax(reached < 0.0))
-            shown = coordinates[samples[first]]
-            raise ConvergenceError(f"sample {int(samples[first])}: inverse kinematics reached the tool axis reversed at {_fmt(shown)}",
-                                   pose=shown, sample=int(samples[first]))
-        return q, hold
-
-    def _gauss_newton(
-        self, q: np.ndarray, unknowns: np.ndarray, errors: np.ndarray, rotations: np.ndarray, positions: np.ndarray, shown: np.ndarray,
-        max_iterations: int = 40,
-    ) -> None:
-        """Least squares of the inverse kinematics' residual over the columns ``unknowns`` of ``q`` (in place), for poses at the pole.
-
-        ``dq = -J^+ r`` until the step is at round-off (1e-13 of the coordinates' size): the position
-        is met exactly (the linear axes reach it at any rotary position), the tool axis as nearly as
-        the axes left free can turn it.
-
-        Raises:
-            ConvergenceError: the steps do not shrink (the sample is named).
-        """
-        for _ in range(max_iterations):
-            residual, derivative = self._evaluate(self.inverse_step_function, len(q), q[:, :, None], errors, rotations, positions)
-            delta = (np.linalg.pinv(derivative[:, :, unknowns]) @ -residual)[:, :, 0]
+        mask = np.ones((len(q), self.n_q))
+        mask[hold >= 0, self.actuated_index[hold[hold >= 0]]] = 0.0  # the held axis does not move
+        converged = np.zeros(len(q), dtype=bool)
+        active = np.arange(len(q))
+        last = np.full(len(q), np.inf)
+        for _ in range(max_iterations + 1):
+            residual, derivative = self._evaluate(self.inverse_step_function, len(active), q[active, :, None], _rows(errors, active),
+                                                  poses[active, :3, :3], poses[active, :3, 3:4])
+            scale = 1.0 + np.max(np.abs(q[active]), axis=1)
+            size = np.max(np.abs(residual[:, :, 0]), axis=1)
+            pole = hold[active] >= 0
+            done = np.where(pole, last[active] <= 1e-13 * scale, (size <= tolerance) | ((last[active] <= 1e-14 * scale) & (size <= 1e-9 * scale)))
+            converged[active[done]] = True
+            keep = ~done & np.all(np.isfinite(q[active]), axis=1)
+            active, residual, derivative = active[keep], residual[keep], derivative[keep] * mask[active[keep], None, :]
+            if not active.size:
+                break
+            delta = np.empty((len(active), self.n_q))
+            square = hold[active] < 0
+            if square.any():
+                delta[square] = _newton_step(derivative[square], residual[square])
+            if (~square).any():
+                delta[~square] = (np.linalg.pinv(derivative[~square]) @ -residual[~square])[:, :, 0]
             largest = np.max(np.abs(delta), axis=1, keepdims=True)
             delta *= np.minimum(1.0, 0.5 / np.maximum(largest, 1e-300))
-            q[:, unknowns] += delta
-            if np.all(largest[:, 0] <= 1e-13 * (1.0 + np.max(np.abs(q), axis=1))):
-                return
-        first = int(np.argmax(largest[:, 0] > 1e-13 * (1.0 + np.max(np.abs(q), axis=1))))
-        raise ConvergenceError(f"sample {first}: inverse kinematics at the pole did not converge at {_fmt(shown[first])}", pose=shown[first], sample=first)
+            q[active] += delta
+            last[active] = np.max(np.abs(delta), axis=1)
+        right_way = np.einsum("ni,ni->n", self.tool_pose(q, errors[..., 0] if errors.ndim == 3 else errors[:, 0])[:, :3, 2], axes) > 0.0
+        return q, hold, converged & right_way
 
     def _start(self, guess: np.ndarray | None, count: int) -> np.ndarray:
         if guess is None:
