@@ -8,11 +8,14 @@ A = 0 (the machine's singularity) C stays at its previous command.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from conftest import MACHINES
 
 from kincal import Kinematics, load_machine
+from kincal.commands.cli import main
 from kincal.compensation.residual_error import compare_strategies
 from kincal.compensation.trajectory_files import read_trajectory
 from kincal.errors import MachineDefinitionError
@@ -143,3 +146,30 @@ def test_compensation_lowers_the_position_and_tool_axis_errors_of_a_full_c_turn(
     assert residuals["none"].rotation_max == pytest.approx(21.3e-6, rel=0.01)
     assert residuals["A"].position_max < 2e-6 and residuals["A"].rotation_max < 1e-12
     assert residuals["C"].position_max < 1e-9 and residuals["C"].rotation_max < 1e-12  # first order: the rest is second order
+
+
+def test_residual_errors_name_the_strategy_the_set_up_and_the_file(example_result, monkeypatch, tmp_path, capsys):
+    """A pose the compensated NC cannot reach, in a set-up or on the trajectory, names the strategy, the set-up or the trajectory's file:line
+    (line 7: two comment lines and the header, then samples 0 to 3)."""
+    import kincal.compensation.residual_error as residual_error
+    from kincal.errors import ConvergenceError
+
+    result = example_result(MACHINE.parent / "r_test_experiment.yaml")
+    real = residual_error.actual_poses
+
+    def failing(nc, poses, e_true, guess=None):
+        if len(poses) == want:
+            raise ConvergenceError("sample 3: inverse kinematics did not converge (unreachable pose?) at (1, 2, 3)", sample=3)
+        return real(nc, poses, e_true, guess)
+
+    monkeypatch.setattr(residual_error, "actual_poses", failing)
+    want = 13  # a full C turn of the R-test
+    with pytest.raises(ConvergenceError, match=r"r_test_experiment\.yaml: strategy none: set-up 'rt/a30': sample 3: inverse kinematics did not "
+                                               r"converge \(unreachable pose\?\) at \(1, 2, 3\)$"):
+        compare_strategies(result, ("none",), validation=5)
+    want = 73  # the trajectory c_turn_a45.csv
+    argv = ["compensate", str(MACHINE.parent / "r_test_experiment.yaml"), "--trajectory", str(MACHINE.parent / "c_turn_a45.csv"),
+            "--out", str(tmp_path / "commands.csv"), "--residuals"]
+    assert main(argv) == 2
+    assert re.search(r"^kincal: error: \S*c_turn_a45\.csv:7: strategy none: trajectory: sample 3: inverse kinematics did not converge",
+                     capsys.readouterr().err)

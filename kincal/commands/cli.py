@@ -78,15 +78,35 @@ def build_parser(*full: str) -> argparse.ArgumentParser:
     for name, help_text in COMMANDS.items():
         if name in full:
             importlib.import_module(f"kincal.commands.{name}").add_parser(subparsers)
+            _add_plugin_options(subparsers.choices[name])
         else:
             subparsers.add_parser(name, help=help_text, add_help=False)
     return parser
 
 
+def _add_plugin_options(command: argparse.ArgumentParser) -> None:
+    """``--plugins-dir`` and ``--no-entry-points`` after the command too (``kincal run --plugins-dir DIR x.yaml``).
+
+    They go to destinations of their own (argparse would let a sub-command's value replace the one
+    given before it), which :func:`parse` adds to the main ones.
+    """
+    command.add_argument("--plugins-dir", dest="plugins_dir_after", type=Path, action="append", default=argparse.SUPPRESS, metavar="DIR",
+                         help="load plugin modules (*.py) from DIR (repeatable; before or after the command)")
+    command.add_argument("--no-entry-points", dest="no_entry_points_after", action="store_true", default=argparse.SUPPRESS,
+                         help="do not load plugins from installed packages (before or after the command)")
+
+
 def parse(argv: Sequence[str]) -> argparse.Namespace:
-    """Parse ``argv`` in two passes: find the command with placeholders, then parse with its full parser."""
+    """Parse ``argv`` in two passes: find the command with placeholders, then parse with its full parser.
+
+    The plugin options are accepted before and after the command; given in both places, the
+    folders of both are loaded (those before the command first).
+    """
     chosen, _ = build_parser().parse_known_args(argv)
-    return build_parser(chosen.command).parse_args(argv)
+    args = build_parser(chosen.command).parse_args(argv)
+    args.plugins_dir = [*args.plugins_dir, *vars(args).pop("plugins_dir_after", [])]
+    args.no_entry_points = args.no_entry_points or vars(args).pop("no_entry_points_after", False)
+    return args
 
 
 def main(argv: Sequence[str] | None = None) -> int:

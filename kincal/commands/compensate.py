@@ -117,7 +117,11 @@ def run(args: argparse.Namespace) -> int:
         outputs.append((args.nc_parameters, text, NC_MARKER))
     results = None
     if args.residuals or args.plot or (args.report and experiment.simulated):
-        results = compare_strategies(identification, extra=args.extra, targets=targets)
+        try:
+            results = compare_strategies(identification, extra=args.extra, targets=targets)
+        except PoseError as error:  # on the trajectory: its file and line
+            raise type(error)(error.message, error.pose, error.sample, trajectory.where(error.sample) if ": trajectory: " in error.message
+                              else error.where) from error
     if args.plot:
         from kincal.report.plots import curves_for, radial_error_figure
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 from kincal.commands import registry_from
 from kincal.model.catalog import resolve_machine
 from kincal.model.error_effects import error_effects
@@ -33,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"frames    base {machine.base}, tool {machine.tool}")
     print(f"task      {' '.join(machine.task)}   mobility {kinematics.mobility}")
     if machine.workspace is not None:
-        print(f"workspace centre {machine.workspace.center.tolist()} m, size {machine.workspace.size.tolist()} m")
+        print(f"workspace {workspace_text(machine)}")
     print(f"\njoints ({len(machine.moving_joints)} moving, {len(machine.actuated)} actuated)")
     for joint in machine.joints:
         role = "actuated" if joint.name in machine.actuated else ("passive" if joint.type != "fixed" else "")
@@ -55,6 +57,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {p.index:>3}  {p.name:<24} {components[i]:<28} {p.tolerance * scale:>8.4g} {unit:<9} {moved:>10.3g} "
               f"{turned:>8.3g}  {'x' if p.nc else ' ':>2}  {'x' if p.preferred else ' ':>4}  {p.meaning}")
     return 0
+
+
+def workspace_text(machine: Machine) -> str:
+    """The workspace box per task coordinate with its unit: ``x 0.5 ± 0.45 m, ..., rx 0 ± 5 deg, ...`` (a tool axis ``i j k``: unitless)."""
+    parts = []
+    for name, centre, size in zip(machine.task, machine.workspace.center, machine.workspace.size):
+        if name.startswith("r"):
+            parts.append(f"{name} {np.degrees(centre):.6g} ± {np.degrees(size / 2):.6g} deg")
+        else:
+            parts.append(f"{name} {centre:.6g} ± {size / 2:.6g}{' m' if name in ('x', 'y', 'z') else ''}")
+    return ", ".join(parts)
 
 
 def _rounded(value: float) -> float:

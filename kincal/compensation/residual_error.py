@@ -19,7 +19,8 @@ Units: SI (m, rad).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +35,7 @@ from kincal.compensation.strategies import (
     strategy_b,
 )
 from kincal.compensation.trajectory_files import Targets
-from kincal.errors import CompensationError, ConfigError
+from kincal.errors import CompensationError, ConfigError, PoseError
 from kincal.identification.pipeline import Identification
 from kincal.model.kinematics import Kinematics
 from kincal.model.machine import Machine
@@ -267,7 +268,9 @@ def circle_residuals(nc: NcModel, identification: Identification, e_true: np.nda
         setup = entry.setup
         if _is_circle(setup):
             label = f"{entry.instrument_label}/{setup.label}"
-            result[label] = circle_residual(nc, e_true, np.array(setup.table_ball), setup.radius, np.array(setup.u), np.array(setup.v), setup.angles(), label)
+            with _naming(f"set-up '{label}': ", ""):
+                result[label] = circle_residual(nc, e_true, np.array(setup.table_ball), setup.radius, np.array(setup.u), np.array(setup.v),
+                                                setup.angles(), label)
     return result
 
 
@@ -276,7 +279,8 @@ def setup_residuals(nc: NcModel, identification: Identification, e_true: np.ndar
     result: dict[str, SetupResidual] = {}
     for entry, setup_model in zip(identification.experiment.setups, identification.model.setups):
         poses = setup_model.poses
-        actual = actual_poses(nc, poses, e_true, guess=setup_model.commands)  # the nominal configurations
+        with _naming(f"set-up '{entry.instrument_label}/{setup_model.setup.label}': ", ""):
+            actual = actual_poses(nc, poses, e_true, guess=setup_model.commands)  # the nominal configurations
         instrument, setup = setup_model.instrument, setup_model.setup
         zero = np.zeros(len(setup_model.errors))
         values = instrument.evaluate(setup, actual, zero) - instrument.evaluate(setup, poses, zero)
@@ -318,8 +322,23 @@ def compare_strategies(
         else:
             compensation = compensate(identification, strategy, extra if strategy == "C" else None)
         nc = NcModel(identification.kinematics, compensation)
-        results.append(StrategyResidual(
-            compensation, circle_residuals(nc, identification, e_true), setup_residuals(nc, identification, e_true),
-            position_errors(nc, checks.poses, e_true, checks.guess), pose_errors(nc, targets, e_true) if targets is not None else None,
-        ))
+        where = str(identification.experiment.path)
+        with _naming(f"strategy {compensation.label}: ", where):
+            circles = circle_residuals(nc, identification, e_true)
+            setups = setup_residuals(nc, identification, e_true)
+        with _naming(f"strategy {compensation.label}: validation poses (drawn in the workspace of machine '{compensation.machine.name}'): ",
+                     str(compensation.machine.source)):
+            validation_errors = position_errors(nc, checks.poses, e_true, checks.guess)
+        with _naming(f"strategy {compensation.label}: trajectory: ", ""):
+            on_targets = pose_errors(nc, targets, e_true) if targets is not None else None
+        results.append(StrategyResidual(compensation, circles, setups, validation_errors, on_targets))
     return results
+
+
+@contextmanager
+def _naming(prefix: str, where: str) -> Iterator[None]:
+    """Re-raise a :class:`PoseError` with ``prefix`` (the strategy, and what was being driven) and ``where`` (its file) in its message."""
+    try:
+        yield
+    except PoseError as exc:
+        raise type(exc)(f"{prefix}{exc.message}", exc.pose, exc.sample, where or exc.where) from exc
