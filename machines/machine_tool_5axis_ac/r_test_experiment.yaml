@@ -21,9 +21,10 @@ eij:
   method: exact
 pruning:
   observability_ratio: 0.01
-# the location errors kept when a cluster is reduced: an A zero offset is a C tilt about X (EA0A ~ EA0C),
-# and the nest's place in the spindle a translation of the rotary axes (nest_y, nest_z ~ EY0A, EZ0A)
-preferred: [ex0c, ey0c, ea0c, eb0c, ey0a, ez0a, eb0a, ec0a, ec0y, eb0z, ea0z]
+# kept when a cluster is reduced: the location errors (an A zero offset is a C tilt about X, EA0A ~ EA0C, and the
+# nest's place in the spindle a translation of the rotary axes, ~ EX0C, EY0A, EZ0A), and the sphere's place on the
+# table rather than what only moves the workpiece frame (the C zero offset EC0C, the A-C offset along C)
+preferred: [ex0c, ey0c, ea0c, eb0c, ey0a, ez0a, eb0a, ec0a, ec0y, eb0z, ea0z, rt_sphere_x, rt_sphere_y, rt_sphere_z]
 solver:
   method: nonlinear
 simulation:
