@@ -112,9 +112,9 @@ class Workspace:
 
     def contains(self, task: np.ndarray, slack: float = 1e-9) -> np.ndarray:
         """Which rows of ``task`` (N x n_task) lie in the box (a tool axis: its ray meets the box)."""
-        task = np.atleast_2d(task)
         if not self.axis_columns:
             return np.all(np.abs(task - self.center) <= self.size / 2 + slack, axis=-1)
+        task = np.atleast_2d(task)
         axes = list(self.axis_columns)
         rest = [c for c in range(len(self.center)) if c not in axes]
         inside = np.all(np.abs(task[:, rest] - self.center[rest]) <= self.size[rest] / 2 + slack, axis=-1)
