@@ -173,3 +173,14 @@ def test_residual_errors_name_the_strategy_the_set_up_and_the_file(example_resul
     assert main(argv) == 2
     assert re.search(r"^kincal: error: \S*c_turn_a45\.csv:7: strategy none: trajectory: sample 3: inverse kinematics did not converge",
                      capsys.readouterr().err)
+
+
+def test_the_workspace_holds_the_axes_whose_ray_meets_its_box(five_axis):
+    """The bundled box (i, j in -1 .. 1, k in 0 .. 1) holds every axis tilted 0 to 90 deg, whatever its length, and no other."""
+    machine, _ = five_axis
+    tilt = np.radians([0.0, 30.0, 89.9, 90.0, 90.1, 135.0, 180.0])
+    rows = np.column_stack([np.zeros((7, 3)), 3.0 * np.sin(tilt), np.zeros(7), 3.0 * np.cos(tilt)])
+    rows[:, 2] = 0.05
+    np.testing.assert_array_equal(machine.workspace.contains(rows), [True, True, True, True, False, False, False])
+    rows[:, 0] = 0.13  # the tool point outside x 0 ± 0.12 m
+    assert not machine.workspace.contains(rows).any()

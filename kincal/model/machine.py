@@ -119,7 +119,7 @@ class Workspace:
         rest = [c for c in range(len(self.center)) if c not in axes]
         inside = np.all(np.abs(task[:, rest] - self.center[rest]) <= self.size[rest] / 2 + slack, axis=-1)
         low, high = self.center[axes] - self.size[axes] / 2, self.center[axes] + self.size[axes] / 2
-        return inside & rays_meet_box(task[:, axes], low, high, slack)
+        return inside & rays_meet_box(task[:, axes], low, high)
 
 
 @dataclass(frozen=True)

@@ -78,17 +78,22 @@ def rays_meet_box(axes: np.ndarray, low: np.ndarray, high: np.ndarray, slack: fl
     """Whether each ray ``t · a``, ``t > 0``, of the axes (N, 3) meets the box ``low .. high`` (3,): the workspace's test of ``i j k``.
 
     A box on the axis components holds directions, not points: an axis is inside when some positive
-    multiple of it is (slab method: the intervals of ``t`` allowed by each component intersect).
+    multiple of it is (slab method: the intervals of ``t`` allowed by each component intersect at a
+    ``t > 0``). Components of the unit axis within ``slack`` of 0 count as 0 (a horizontal axis
+    computed as ``k = -1e-17`` is horizontal).
     """
     a = np.atleast_2d(np.asarray(axes, dtype=float))
-    low, high = np.asarray(low, dtype=float) - slack, np.asarray(high, dtype=float) + slack
-    with np.errstate(divide="ignore", invalid="ignore"):
-        first, second = low / a, high / a
+    a = a / np.linalg.norm(a, axis=1, keepdims=True)
+    a = np.where(np.abs(a) <= slack, 0.0, a)
+    low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
     zero = a == 0.0
-    start = np.where(zero, np.where((low <= 0.0) & (0.0 <= high), -np.inf, np.inf), np.minimum(first, second))
-    end = np.where(zero, np.where((low <= 0.0) & (0.0 <= high), np.inf, -np.inf), np.maximum(first, second))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        first, second = low / np.where(zero, 1.0, a), high / np.where(zero, 1.0, a)
+    spans = (low <= 0.0) & (0.0 <= high)  # a zero component is in its slab for every t when the slab holds 0
+    start = np.where(zero, np.where(spans, -np.inf, np.inf), np.minimum(first, second))
+    end = np.where(zero, np.where(spans, np.inf, -np.inf), np.maximum(first, second))
     begin, finish = np.max(start, axis=1), np.min(end, axis=1)
-    return (finish >= np.maximum(begin, 0.0)) & (finish > 0.0)
+    return (finish >= begin) & (finish > 0.0)
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
