@@ -99,7 +99,7 @@ YAML_CASES = [
     ("task shorter than actuated", lambda d: d.update(task=["x", "y"]), MachineDefinitionError, "task",
      r"2 task coordinates but 3 actuated joints; the NC needs one command per coordinate"),
     ("unknown task coordinate", lambda d: d.update(task=["x", "y", "w"]), ConfigError, "task[2]",
-     r"expected one of x, y, z, rx, ry, rz, got 'w'$"),
+     r"expected one of x, y, z, rx, ry, rz, i, j, k, got 'w'$"),
     ("ef on a missing joint",
      lambda d: d.update(error_functions=[{"name": "screw", "joint": "nope_q", "component": "offset", "basis": "polynomial",
                                           "degree": 1, "tolerance": "40 um"}]),
