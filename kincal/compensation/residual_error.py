@@ -183,13 +183,17 @@ def validation_targets(kinematics: Kinematics, count: int = 200, seed: int = 202
     (:func:`validation_configurations`), which are also the Newton start of the NC's inverse
     kinematics.
 
+    A tool-axis machine (``i j k``) starts every NC's inverse kinematics at the nominal machine's
+    configurations, solved once: a few Newton steps each instead of a dozen from the home.
+
     Raises:
         ConfigError: a parallel machine without a workspace box.
     """
     machine = kinematics.machine
     if machine.workspace is not None:
         poses = validation_poses(machine, count, seed)
-        return Targets(poses, kinematics.task_coordinates(poses))
+        guess = kinematics.solve_inverse(poses) if has_tool_axis(machine.task) else None
+        return Targets(poses, kinematics.task_coordinates(poses), guess)
     q = validation_configurations(kinematics, count, seed)
     poses = kinematics.tool_pose(q)
     return Targets(poses, kinematics.task_coordinates(poses), q)

@@ -535,7 +535,7 @@ class Kinematics:
         """Inverse kinematics of a tool-axis task (:mod:`kincal.model.tool_axis`), in pose order.
 
         Every pose is solved from the start (``guess``, else the home) by Newton, all together; a pose
-        that does not converge, reaches the tool axis reversed or lands outside a joint's limits (the
+        that does not converge or lands outside a joint's limits (the
         other branch of a table-table machine, A < 0 and C + 180 deg) is solved again from the start
         with each rotary axis a quarter, half and three quarters of a turn on, until one lands
         within the limits. Without ``guess`` the poses are then a path, in order: a rotary axis
@@ -585,15 +585,17 @@ class Kinematics:
                 shift[self.actuated_index[joint]] = turn
                 shifts.append(shift)
         q, hold = start.copy(), np.full(count, -1)
+        jacobian = np.zeros((count, self.n_h + len(self.machine.task) - 1, self.n_q))
         reached, inside = np.zeros(count, dtype=bool), np.zeros(count, dtype=bool)
         for shift in shifts:
             pending = np.flatnonzero(~inside)
             if not pending.size:
                 break
-            trial, trial_hold, ok = self._tool_axis_batch(poses[pending], _rows(errors, pending), start[pending] + shift, tolerance)
+            trial, trial_hold, ok, trial_jacobian = self._tool_axis_batch(poses[pending], _rows(errors, pending), start[pending] + shift, tolerance)
             within = ok & np.all((trial >= low) & (trial <= high), axis=1)
             better = within | (ok & ~reached[pending])
             q[pending[better]], hold[pending[better]] = trial[better], trial_hold[better]
+            jacobian[pending[better]] = trial_jacobian[better]
             reached[pending[ok]] = True
             inside[pending[within]] = True
         if not reached.all():
@@ -602,19 +604,20 @@ class Kinematics:
                                    pose=coordinates[first], sample=first)
         free = np.flatnonzero(hold < 0)
         if free.size:
-            _, jacobian = self._evaluate(self.inverse_step_function, free.size, q[free, :, None], _rows(errors, free), poses[free, :3, :3],
-                                         poses[free, :3, 3:4])
-            self._check_conditioning(jacobian, coordinates[free], "inverse kinematics")
+            self._check_conditioning(jacobian[free], coordinates[free], "inverse kinematics")
         return q, hold
 
     def _tool_axis_batch(
         self, poses: np.ndarray, errors: np.ndarray, q: np.ndarray, tolerance: float, max_iterations: int = 40,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Newton (Gauss-Newton with the held axis fixed, at the pole) from ``q`` (overwritten), without raising.
 
+        The tool-axis residual is zero at the target axis only and infinite at its reverse
+        (:mod:`kincal.model.tool_axis`), so a converged pose has the axis the right way round.
+
         Returns:
-            The configurations, the actuated joint held per pose (its index in ``actuated``; -1: none), and which poses
-            converged with the tool axis the right way round.
+            The configurations, the actuated joint held per pose (its index in ``actuated``; -1: none), which poses
+            converged, and the Jacobians ``dr/dq`` at the solutions (for the conditioning check).
         """
         axes = poses[:, :3, 2]
         rotary = np.array([self.machine.joint(name).type == "revolute" for name in self.machine.actuated])
@@ -625,6 +628,7 @@ class Kinematics:
         mask = np.ones((len(q), self.n_q))
         mask[hold >= 0, self.actuated_index[hold[hold >= 0]]] = 0.0  # the held axis does not move
         converged = np.zeros(len(q), dtype=bool)
+        jacobians = np.zeros((len(q), self.n_h + len(self.machine.task) - 1, self.n_q))
         active = np.arange(len(q))
         last = np.full(len(q), np.inf)
         for _ in range(max_iterations + 1):
@@ -635,6 +639,7 @@ class Kinematics:
             pole = hold[active] >= 0
             done = np.where(pole, last[active] <= 1e-13 * scale, (size <= tolerance) | ((last[active] <= 1e-14 * scale) & (size <= 1e-9 * scale)))
             converged[active[done]] = True
+            jacobians[active[done]] = derivative[done]
             keep = ~done & np.all(np.isfinite(q[active]), axis=1)
             active, residual, derivative = active[keep], residual[keep], derivative[keep] * mask[active[keep], None, :]
             if not active.size:
@@ -649,8 +654,7 @@ class Kinematics:
             delta *= np.minimum(1.0, 0.5 / np.maximum(largest, 1e-300))
             q[active] += delta
             last[active] = np.max(np.abs(delta), axis=1)
-        right_way = np.einsum("ni,ni->n", self.tool_pose(q, errors[..., 0] if errors.ndim == 3 else errors[:, 0])[:, :3, 2], axes) > 0.0
-        return q, hold, converged & right_way
+        return q, hold, converged, jacobians
 
     def _start(self, guess: np.ndarray | None, count: int) -> np.ndarray:
         if guess is None:
