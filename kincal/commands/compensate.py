@@ -117,7 +117,11 @@ def run(args: argparse.Namespace) -> int:
         outputs.append((args.nc_parameters, text, NC_MARKER))
     results = None
     if args.residuals or args.plot or (args.report and experiment.simulated):
-        results = compare_strategies(identification, extra=args.extra, targets=targets)
+        try:
+            results = compare_strategies(identification, extra=args.extra, targets=targets)
+        except PoseError as error:  # on the trajectory: its file and line
+            raise type(error)(error.message, error.pose, error.sample, trajectory.where(error.sample) if ": trajectory: " in error.message
+                              else error.where) from error
     if args.plot:
         from kincal.report.plots import curves_for, radial_error_figure
 
@@ -161,10 +165,11 @@ def report_outputs(folder: Path, identification: Identification, compensation: C
 
 def print_residuals(results: list) -> None:
     """The residual table, µm: radial error on each circle (p-v / rms), validation position error (rms / max),
-    and on the trajectory the position error (rms / max) and the largest rotation error (µrad)."""
+    and on the trajectory the position error (rms / max) and the largest rotation error (µrad; a tool-axis task: of the tool axis)."""
     circles = list(results[0].circles)
     header = "".join(f"{c + ' p-v/rms':>22}" for c in circles)
-    header += f"{'validation rms/max':>22}" + (f"{'trajectory rms/max':>22}{'rot max µrad':>14}" if results[0].targets is not None else "")
+    angle = "axis max µrad" if any(c in ("i", "j", "k") for c in results[0].compensation.machine.task) else "rot max µrad"  # the tool axis's error
+    header += f"{'validation rms/max':>22}" + (f"{'trajectory rms/max':>22}{angle:>14}" if results[0].targets is not None else "")
     print(f"\nresidual error (µm), tool point, true machine\n  {'strategy':<28}{header}")
     for result in results:
         cells = "".join(f"{r.peak_to_valley * 1e6:>13.3f} /{r.rms * 1e6:>7.3f}" for r in result.circles.values())

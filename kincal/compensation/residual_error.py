@@ -19,7 +19,8 @@ Units: SI (m, rad).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,12 +35,13 @@ from kincal.compensation.strategies import (
     strategy_b,
 )
 from kincal.compensation.trajectory_files import Targets
-from kincal.errors import CompensationError, ConfigError
+from kincal.errors import CompensationError, ConfigError, PoseError
 from kincal.identification.pipeline import Identification
 from kincal.model.kinematics import Kinematics
 from kincal.model.machine import Machine
 from kincal.model.spatial import rotation_error
 from kincal.model.task_poses import poses_from_task
+from kincal.model.tool_axis import angle_between, has_tool_axis
 
 
 @dataclass(frozen=True)
@@ -74,7 +76,7 @@ class PoseResidual:
 
     Attributes:
         position: (N,) ``|p_actual - p_target|``, m.
-        rotation: (N,) the angle of ``R_actual R_target^T``, rad.
+        rotation: (N,) the angle of ``R_actual R_target^T`` (a tool-axis task: between the tool axes), rad.
     """
 
     position: np.ndarray
@@ -181,13 +183,17 @@ def validation_targets(kinematics: Kinematics, count: int = 200, seed: int = 202
     (:func:`validation_configurations`), which are also the Newton start of the NC's inverse
     kinematics.
 
+    A tool-axis machine (``i j k``) starts every NC's inverse kinematics at the nominal machine's
+    configurations, solved once: a few Newton steps each instead of a dozen from the home.
+
     Raises:
         ConfigError: a parallel machine without a workspace box.
     """
     machine = kinematics.machine
     if machine.workspace is not None:
         poses = validation_poses(machine, count, seed)
-        return Targets(poses, kinematics.task_coordinates(poses))
+        guess = kinematics.solve_inverse(poses) if has_tool_axis(machine.task) else None
+        return Targets(poses, kinematics.task_coordinates(poses), guess)
     q = validation_configurations(kinematics, count, seed)
     poses = kinematics.tool_pose(q)
     return Targets(poses, kinematics.task_coordinates(poses), q)
@@ -225,12 +231,16 @@ def position_errors(nc: NcModel, poses: np.ndarray, e_true: np.ndarray, guess: n
 def pose_errors(nc: NcModel, targets: Targets, e_true: np.ndarray) -> PoseResidual:
     """The tool pose error on ``targets`` (tool poses or joint targets) when the NC drives the true machine.
 
-    ``position = |p_actual - p_target|``, ``rotation = |log(R_actual R_target^T)|``, the true
-    machine's motion simulated exactly (:func:`actual_poses`).
+    ``position = |p_actual - p_target|``, ``rotation = |log(R_actual R_target^T)|`` (a tool-axis task
+    ``i j k``: the angle between the actual and the target tool axis, the rotation about it being free),
+    the true machine's motion simulated exactly (:func:`actual_poses`).
     """
     actual = actual_poses(nc, targets.poses, e_true, targets.guess)
     position = np.linalg.norm(actual[:, :3, 3] - targets.poses[:, :3, 3], axis=1)
-    rotation = np.linalg.norm(rotation_error(targets.poses[:, :3, :3], actual[:, :3, :3]), axis=1)
+    if has_tool_axis(nc.kinematics.machine.task):
+        rotation = angle_between(actual[:, :3, 2], targets.poses[:, :3, 2])
+    else:
+        rotation = np.linalg.norm(rotation_error(targets.poses[:, :3, :3], actual[:, :3, :3]), axis=1)
     return PoseResidual(position, rotation)
 
 
@@ -262,7 +272,9 @@ def circle_residuals(nc: NcModel, identification: Identification, e_true: np.nda
         setup = entry.setup
         if _is_circle(setup):
             label = f"{entry.instrument_label}/{setup.label}"
-            result[label] = circle_residual(nc, e_true, np.array(setup.table_ball), setup.radius, np.array(setup.u), np.array(setup.v), setup.angles(), label)
+            with _naming(f"set-up '{label}': ", ""):
+                result[label] = circle_residual(nc, e_true, np.array(setup.table_ball), setup.radius, np.array(setup.u), np.array(setup.v),
+                                                setup.angles(), label)
     return result
 
 
@@ -271,7 +283,8 @@ def setup_residuals(nc: NcModel, identification: Identification, e_true: np.ndar
     result: dict[str, SetupResidual] = {}
     for entry, setup_model in zip(identification.experiment.setups, identification.model.setups):
         poses = setup_model.poses
-        actual = actual_poses(nc, poses, e_true, guess=setup_model.commands)  # the nominal configurations
+        with _naming(f"set-up '{entry.instrument_label}/{setup_model.setup.label}': ", ""):
+            actual = actual_poses(nc, poses, e_true, guess=setup_model.commands)  # the nominal configurations
         instrument, setup = setup_model.instrument, setup_model.setup
         zero = np.zeros(len(setup_model.errors))
         values = instrument.evaluate(setup, actual, zero) - instrument.evaluate(setup, poses, zero)
@@ -313,8 +326,23 @@ def compare_strategies(
         else:
             compensation = compensate(identification, strategy, extra if strategy == "C" else None)
         nc = NcModel(identification.kinematics, compensation)
-        results.append(StrategyResidual(
-            compensation, circle_residuals(nc, identification, e_true), setup_residuals(nc, identification, e_true),
-            position_errors(nc, checks.poses, e_true, checks.guess), pose_errors(nc, targets, e_true) if targets is not None else None,
-        ))
+        where = str(identification.experiment.path)
+        with _naming(f"strategy {compensation.label}: ", where):
+            circles = circle_residuals(nc, identification, e_true)
+            setups = setup_residuals(nc, identification, e_true)
+        with _naming(f"strategy {compensation.label}: validation poses (drawn in the workspace of machine '{compensation.machine.name}'): ",
+                     str(compensation.machine.source)):
+            validation_errors = position_errors(nc, checks.poses, e_true, checks.guess)
+        with _naming(f"strategy {compensation.label}: trajectory: ", ""):
+            on_targets = pose_errors(nc, targets, e_true) if targets is not None else None
+        results.append(StrategyResidual(compensation, circles, setups, validation_errors, on_targets))
     return results
+
+
+@contextmanager
+def _naming(prefix: str, where: str) -> Iterator[None]:
+    """Re-raise a :class:`PoseError` with ``prefix`` (the strategy, and what was being driven) and ``where`` (its file) in its message."""
+    try:
+        yield
+    except PoseError as exc:
+        raise type(exc)(f"{prefix}{exc.message}", exc.pose, exc.sample, where or exc.where) from exc

@@ -37,8 +37,11 @@ from kincal.model.compiled import compile_function
 from kincal.model.machine import Machine
 from kincal.model.mobility import check_mobility, closure_rows_function
 from kincal.model.spatial import Pose, compose, inverse, rot_axis, rot_x, rot_y, rot_z, rotation_error, vee_antisymmetric
+from kincal.model.tool_axis import POLE_ANGLE, TOOL_AXIS, has_tool_axis
 
-TASK_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
+TASK_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5, "i": 3, "j": 4, "k": 5}
+"""The row of the tool twist (translation, then rotation, base frame) each task coordinate commands; the tool axis
+``i j k`` is commanded by the rotation rows (the rotation about the axis is free: it moves no ``i j k``)."""
 PATH_STRIDE = 16
 """:meth:`Kinematics.solve_trajectory`: one pose in this many is solved from the home."""
 PATH_REACH = 5e-3
@@ -200,13 +203,29 @@ class Kinematics:
         """``(q, e, target rotation, target position) -> (r, dr/dq)`` with ``r = [h; task residual]``."""
         target_r, target_p = ca.SX.sym("target_rotation", 3, 3), ca.SX.sym("target_position", 3)
         r, p = self.tool_expression
-        full = ca.vertcat(p - target_p, vee_antisymmetric(r @ target_r.T))
-        task = ca.vertcat(*[full[TASK_INDEX[c]] for c in self.machine.task])
+        if has_tool_axis(self.machine.task):  # the tool axis a = R e_z on the target's a_t (kincal.model.tool_axis)
+            axis = r[:, 2]
+            pole = 2.0 / (1.0 + ca.dot(target_r[:, 2], axis))  # stereographic: zero at a = a_t only, not at -a_t
+            full = ca.vertcat(p - target_p, pole * ca.dot(target_r[:, 0], axis), pole * ca.dot(target_r[:, 1], axis))
+            task = ca.vertcat(*[full[TASK_INDEX[c]] for c in self.machine.task if c not in TOOL_AXIS], full[3], full[4])
+        else:
+            full = ca.vertcat(p - target_p, vee_antisymmetric(r @ target_r.T))
+            task = ca.vertcat(*[full[TASK_INDEX[c]] for c in self.machine.task])
         residual = ca.vertcat(self.closure_expression, task)
         return self._function(
             "ik_step", [self.q, self.e, target_r, target_p], [residual, ca.jacobian(residual, self.q)],
             ["q", "e", "target_rotation", "target_position"], ["r", "dr_dq"],
         )
+
+    @cached_property
+    def joint_axes_function(self) -> ca.Function:
+        """``(q, e) -> w`` (3 x n_a): the tool's rotation per unit of each actuated joint, base frame (a revolute joint: its axis).
+
+        The direct derivative, passive joints held: the pole test of a tool-axis task (:meth:`_tool_axis_batch`).
+        """
+        r, p = self.tool_expression
+        twist = _twist_jacobian(r, p, self._subset(self.actuated_index))
+        return self._function("joint_axes", [self.q, self.e], [twist[3:, :]], ["q", "e"], ["w"])
 
     @cached_property
     def sensitivity_function(self) -> ca.Function:
@@ -365,6 +384,8 @@ class Kinematics:
                     f"{_fmt(self.machine.workspace.center)} ± {_fmt(self.machine.workspace.size / 2)}",
                     pose=coordinates[first], sample=first,
                 )
+        if has_tool_axis(self.machine.task):
+            return self._solve_tool_axis(poses, e, guess, tolerance, coordinates)
         q = self._start(guess, count)
         errors = self._errors(e, count)
         rotations, positions = poses[:, :3, :3], poses[:, :3, 3:4]
@@ -400,6 +421,8 @@ class Kinematics:
         """
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
         count = len(poses)
+        if has_tool_axis(self.machine.task):  # pose after pose, each from the previous (_solve_tool_axis)
+            return self.solve_inverse(poses, e)
         index = np.arange(count)
         before = (index // PATH_STRIDE) * PATH_STRIDE
         after = np.where(before + PATH_STRIDE < count, before + PATH_STRIDE, before)
@@ -495,10 +518,143 @@ class Kinematics:
         return q
 
     def task_coordinates(self, poses: np.ndarray) -> np.ndarray:
-        """The machine's task coordinates (N, n_task) of tool poses (N, 4, 4): positions, rotation-vector components."""
+        """The machine's task coordinates (N, n_task) of tool poses (N, 4, 4): positions, rotation-vector components or tool axis.
+
+        The tool axis ``i j k`` is the tool frame's z axis in the base frame, ``R e_z``.
+        """
         poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
+        if has_tool_axis(self.machine.task):
+            full = np.concatenate([poses[:, :3, 3], poses[:, :3, 2]], axis=1)
+            return full[:, [("x", "y", "z", *TOOL_AXIS).index(c) for c in self.machine.task]]
         full = np.concatenate([poses[:, :3, 3], rotation_error(np.eye(3), poses[:, :3, :3])], axis=1)
         return full[:, [TASK_INDEX[c] for c in self.machine.task]]
+
+    def _solve_tool_axis(
+        self, poses: np.ndarray, e: np.ndarray | None, guess: np.ndarray | None, tolerance: float, coordinates: np.ndarray,
+    ) -> np.ndarray:
+        """Inverse kinematics of a tool-axis task (:mod:`kincal.model.tool_axis`), in pose order.
+
+        Every pose is solved from the start (``guess``, else the home) by Newton, all together; a pose
+        that does not converge or lands outside a joint's limits (the
+        other branch of a table-table machine, A < 0 and C + 180 deg) is solved again from the start
+        with each rotary axis a quarter, half and three quarters of a turn on, until one lands
+        within the limits. Without ``guess`` the poses are then a path, in order: a rotary axis
+        without limits is moved by whole turns to the nearest of its previous value (a full C turn
+        ends at 360 deg, not 0), and at the pole the held axis keeps its previous command.
+
+        An actuated revolute joint whose axis (base frame, at the start) is within
+        :data:`~kincal.model.tool_axis.POLE_ANGLE` of the target tool axis (the pole) barely turns the
+        tool axis: it is held at its start value, the other joints solved by least squares
+        (:meth:`_gauss_newton`: the position exactly, the tool axis within the pole angle).
+
+        Raises:
+            ConvergenceError: no start reaches a pose (the first such sample is named).
+            SingularPoseError: as :meth:`solve_inverse`.
+        """
+        count = len(poses)
+        errors = self._errors(e, count)
+        start = self._start(guess, count)
+        q, hold = self._tool_axis_starts_solve(poses, errors, start, tolerance, coordinates)
+        if guess is not None:
+            return q
+        joints = [self.machine.joint(name) for name in self.machine.moving_joints]
+        turning = np.flatnonzero([joint.type == "revolute" and joint.limits is None for joint in joints])
+        for sample in range(1, count):
+            if hold[sample] >= 0:  # at the pole: the held axis at its previous command, the others again
+                one = np.array([sample])
+                column = self.actuated_index[hold[sample]]
+                if abs(q[sample, column] - q[sample - 1, column]) > 1e-15:
+                    again = q[one].copy()
+                    again[0, column] = q[sample - 1, column]
+                    q[one] = self._tool_axis_starts_solve(poses[one], _rows(errors, one), again, tolerance, coordinates[one])[0]
+            q[sample, turning] += 2.0 * np.pi * np.round((q[sample - 1, turning] - q[sample, turning]) / (2.0 * np.pi))
+        return q
+
+    def _tool_axis_starts_solve(
+        self, poses: np.ndarray, errors: np.ndarray, start: np.ndarray, tolerance: float, coordinates: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_solve_tool_axis` from ``start`` (N, n_q), then its quarter turns: the configurations and the held joint per pose (-1: none)."""
+        count = len(poses)
+        joints = [self.machine.joint(name) for name in self.machine.moving_joints]
+        low = np.array([joint.limits[0] if joint.limits else -np.inf for joint in joints]) - 1e-9
+        high = np.array([joint.limits[1] if joint.limits else np.inf for joint in joints]) + 1e-9
+        shifts = [np.zeros(self.n_q)]
+        for joint in np.flatnonzero([self.machine.joint(name).type == "revolute" for name in self.machine.actuated]):
+            for turn in (0.5 * np.pi, np.pi, -0.5 * np.pi):
+                shift = np.zeros(self.n_q)
+                shift[self.actuated_index[joint]] = turn
+                shifts.append(shift)
+        q, hold = start.copy(), np.full(count, -1)
+        jacobian = np.zeros((count, self.n_h + len(self.machine.task) - 1, self.n_q))
+        reached, inside = np.zeros(count, dtype=bool), np.zeros(count, dtype=bool)
+        for shift in shifts:
+            pending = np.flatnonzero(~inside)
+            if not pending.size:
+                break
+            trial, trial_hold, ok, trial_jacobian = self._tool_axis_batch(poses[pending], _rows(errors, pending), start[pending] + shift, tolerance)
+            within = ok & np.all((trial >= low) & (trial <= high), axis=1)
+            better = within | (ok & ~reached[pending])
+            q[pending[better]], hold[pending[better]] = trial[better], trial_hold[better]
+            jacobian[pending[better]] = trial_jacobian[better]
+            reached[pending[ok]] = True
+            inside[pending[within]] = True
+        if not reached.all():
+            first = int(np.argmin(reached))
+            raise ConvergenceError(f"sample {first}: inverse kinematics did not converge (unreachable pose?) at {_fmt(coordinates[first])}",
+                                   pose=coordinates[first], sample=first)
+        free = np.flatnonzero(hold < 0)
+        if free.size:
+            self._check_conditioning(jacobian[free], coordinates[free], "inverse kinematics")
+        return q, hold
+
+    def _tool_axis_batch(
+        self, poses: np.ndarray, errors: np.ndarray, q: np.ndarray, tolerance: float, max_iterations: int = 40,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Newton (Gauss-Newton with the held axis fixed, at the pole) from ``q`` (overwritten), without raising.
+
+        The tool-axis residual is zero at the target axis only and infinite at its reverse
+        (:mod:`kincal.model.tool_axis`), so a converged pose has the axis the right way round.
+
+        Returns:
+            The configurations, the actuated joint held per pose (its index in ``actuated``; -1: none), which poses
+            converged, and the Jacobians ``dr/dq`` at the solutions (for the conditioning check).
+        """
+        axes = poses[:, :3, 2]
+        rotary = np.array([self.machine.joint(name).type == "revolute" for name in self.machine.actuated])
+        (turns,) = self._evaluate(self.joint_axes_function, len(q), q[:, :, None], errors)  # (N, 3, n_a): each axis
+        off_axis = np.linalg.norm(np.cross(np.swapaxes(turns, 1, 2), axes[:, None, :]), axis=2)  # |w_m × a_t| (N, n_a)
+        held = rotary & (np.linalg.norm(turns, axis=1) > 0.5) & (off_axis <= POLE_ANGLE)
+        hold = np.where(held.any(axis=1), np.argmax(held, axis=1), -1)
+        mask = np.ones((len(q), self.n_q))
+        mask[hold >= 0, self.actuated_index[hold[hold >= 0]]] = 0.0  # the held axis does not move
+        converged = np.zeros(len(q), dtype=bool)
+        jacobians = np.zeros((len(q), self.n_h + len(self.machine.task) - 1, self.n_q))
+        active = np.arange(len(q))
+        last = np.full(len(q), np.inf)
+        for _ in range(max_iterations + 1):
+            residual, derivative = self._evaluate(self.inverse_step_function, len(active), q[active, :, None], _rows(errors, active),
+                                                  poses[active, :3, :3], poses[active, :3, 3:4])
+            scale = 1.0 + np.max(np.abs(q[active]), axis=1)
+            size = np.max(np.abs(residual[:, :, 0]), axis=1)
+            pole = hold[active] >= 0
+            done = np.where(pole, last[active] <= 1e-13 * scale, (size <= tolerance) | ((last[active] <= 1e-14 * scale) & (size <= 1e-9 * scale)))
+            converged[active[done]] = True
+            jacobians[active[done]] = derivative[done]
+            keep = ~done & np.all(np.isfinite(q[active]), axis=1)
+            active, residual, derivative = active[keep], residual[keep], derivative[keep] * mask[active[keep], None, :]
+            if not active.size:
+                break
+            delta = np.empty((len(active), self.n_q))
+            square = hold[active] < 0
+            if square.any():
+                delta[square] = _newton_step(derivative[square], residual[square])
+            if (~square).any():
+                delta[~square] = (np.linalg.pinv(derivative[~square]) @ -residual[~square])[:, :, 0]
+            largest = np.max(np.abs(delta), axis=1, keepdims=True)
+            delta *= np.minimum(1.0, 0.5 / np.maximum(largest, 1e-300))
+            q[active] += delta
+            last[active] = np.max(np.abs(delta), axis=1)
+        return q, hold, converged, jacobians
 
     def _start(self, guess: np.ndarray | None, count: int) -> np.ndarray:
         if guess is None:
