@@ -21,13 +21,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import kincal  # noqa: E402
 
 PLUGIN_API = {
-    "kincal.plugin.instrument": ("Instrument", "Setup", "Option", "BlockReader", "key_path", "translation_poses", "perpendicular_axes"),
-    "kincal.plugin.hookspecs": ("hookimpl", "kincal_instruments", "kincal_error_function_bases", "kincal_machine_dirs"),
-    "kincal.model.basis": ("ErrorFunctionBasis",),
-    "kincal.plugin.registration": ("register_target",),
-    "kincal.files.joint_csv": ("JointMeasurements",),
+    "kincal.plugin": (
+        "Instrument", "Setup", "Option", "BlockReader", "key_path", "translation_poses", "perpendicular_axes", "hookimpl",
+        "ErrorFunctionBasis", "register_target", "JointMeasurements",
+    ),
+    "kincal.plugin.hookspecs": ("kincal_instruments", "kincal_error_function_bases", "kincal_machine_dirs"),
 }
-"""What docs/plugins.md refers to a plugin author to, by module."""
+"""What docs/plugins.md refers to a plugin author to: the plugin API's face (``kincal.plugin``) and the hooks."""
 SERIAL_API = {
     "kincal.serial.frames": ("read_frames", "strip_frames"),
     "kincal.serial.outputs": ("write_outputs",),

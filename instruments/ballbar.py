@@ -54,10 +54,18 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from kincal.errors import ConfigError
-from kincal.model.parameters import Parameter
-from kincal.plugin.hookspecs import hookimpl
-from kincal.plugin.instrument import BlockReader, Instrument, Option, Setup, key_path, perpendicular_axes, translation_poses
+from kincal.plugin import (
+    BlockReader,
+    ConfigError,
+    Instrument,
+    Option,
+    Parameter,
+    Setup,
+    hookimpl,
+    key_path,
+    perpendicular_axes,
+    translation_poses,
+)
 
 PLANES: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
     "XY": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),

@@ -42,9 +42,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from kincal.model.parameters import Parameter
-from kincal.plugin.hookspecs import hookimpl
-from kincal.plugin.instrument import BlockReader, Instrument, Option, Setup, perpendicular_axes, translation_poses
+from kincal.plugin import BlockReader, Instrument, Option, Parameter, Setup, hookimpl, perpendicular_axes, translation_poses
 
 SETUP_KEYS = ("label", "start", "direction", "length", "samples", "bidirectional", "target")
 

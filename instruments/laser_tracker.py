@@ -40,11 +40,20 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from kincal.errors import ConfigError
-from kincal.model.parameters import Parameter
-from kincal.model.spatial import rot_x, rot_y, rot_z, rpy_matrix
-from kincal.plugin.hookspecs import hookimpl
-from kincal.plugin.instrument import BlockReader, Instrument, Option, Setup, key_path
+from kincal.plugin import (
+    BlockReader,
+    ConfigError,
+    Instrument,
+    Option,
+    Parameter,
+    Setup,
+    hookimpl,
+    key_path,
+    rot_x,
+    rot_y,
+    rot_z,
+    rpy_matrix,
+)
 
 SETUP_KEYS = ("label", "tracker_position", "tracker_rpy", "reflector", "points", "grid")
 GRID_KEYS = ("center", "size", "shape")

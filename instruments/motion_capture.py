@@ -39,13 +39,21 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from kincal.errors import ConfigError
-from kincal.files.joint_csv import JointMeasurements
-from kincal.model.parameters import Parameter
-from kincal.model.spatial import rot_x, rot_y, rot_z, vee_antisymmetric
-from kincal.plugin.hookspecs import hookimpl
-from kincal.plugin.instrument import BlockReader, Instrument, Option, Setup
-from kincal.plugin.registration import register_target
+from kincal.plugin import (
+    BlockReader,
+    ConfigError,
+    Instrument,
+    JointMeasurements,
+    Option,
+    Parameter,
+    Setup,
+    hookimpl,
+    register_target,
+    rot_x,
+    rot_y,
+    rot_z,
+    vee_antisymmetric,
+)
 
 DEFAULT_NOISE = 0.2e-3
 """1-sigma noise per coordinate of a position reading, m: a motion-capture marker."""

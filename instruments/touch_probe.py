@@ -52,10 +52,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from kincal.errors import ConfigError
-from kincal.model.parameters import Parameter
-from kincal.plugin.hookspecs import hookimpl
-from kincal.plugin.instrument import BlockReader, Instrument, Option, Setup, key_path, translation_poses
+from kincal.plugin import BlockReader, ConfigError, Instrument, Option, Parameter, Setup, hookimpl, key_path, translation_poses
 
 SETUP_KEYS = ("label", "probe", "plane_height", "plane_tilt", "points", "grid")
 GRID_KEYS = ("center", "size", "shape", "radius")

@@ -6,10 +6,7 @@ from typing import Any
 
 import casadi as ca
 
-from kincal.errors import ConfigError, shown
-from kincal.files.yaml_block import key_path
-from kincal.model.basis import ErrorFunctionBasis
-from kincal.plugin.hookspecs import hookimpl
+from kincal.plugin import ConfigError, ErrorFunctionBasis, hookimpl, key_path, shown
 
 
 MAX_TERMS = 10

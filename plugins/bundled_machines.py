@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from kincal.plugin.hookspecs import hookimpl
+from kincal.plugin import hookimpl
 
 # plugins/ and machines/ are siblings both in the source tree and in the installed package
 # (kincal/plugins, kincal/machines), so the folder is found from this file in either case.

@@ -223,8 +223,8 @@ def test_the_api_reference_is_the_generators_output_and_names_every_public_name(
         for name in names:
             assert f"### `{module}.{name}`" in page, name
     # what a plugin author needed help() for: the signatures with their defaults
-    assert "kincal.plugin.instrument.Option(key: str, kind: str, default: float" in page
-    assert "kincal.plugin.instrument.BlockReader(block: object, where: str, accepted: tuple[str, ...] | None)" in page
+    assert "kincal.plugin.Option(key: str, kind: str, default: float" in page
+    assert "kincal.plugin.BlockReader(block: object, where: str, accepted: tuple[str, ...] | None)" in page
     assert "kincal.Parameter(name: str, index: int, kind: str, tolerance: float" in page
     assert "kincal.calibrate(urdf: str | Path, joints: Any, readings: Any = None, tip: str | None = None" in page
 

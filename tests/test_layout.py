@@ -4,8 +4,10 @@ The order, lowest first: ``errors`` (the module ``kincal/errors.py``), ``files``
 ``plugin``, ``identification``, ``compensation``, ``report``, ``serial``, ``commands``. A module
 imports only from its own package or a lower one. The plugin folders (``instruments/``,
 ``plugins/``, shipped as ``kincal.instruments`` and ``kincal.plugins``) are written against
-``errors``, ``files``, ``model`` and ``plugin``; of the core, only ``commands`` imports them.
-Imports are read with ``ast``, so those inside functions count too.
+the plugin API only (``from kincal.plugin import ...``, the one import face of docs/plugins.md);
+of the core, only ``commands`` imports them. Imports are read with ``ast``, so those inside
+functions count too. The 0.1 paths kept as deprecated aliases (``kincal/instrument.py``, ...)
+sit at the root and import only the module they stand for.
 
 ``import kincal`` (the package root, the public API) is allowed only to read
 ``kincal.__version__``: the root is imported before any of its modules, so that adds no
@@ -23,7 +25,15 @@ from conftest import REPO
 LAYERS = ("errors", "files", "model", "plugin", "identification", "planning", "compensation", "report", "serial", "commands")
 PLUGIN_FOLDERS = {"instruments": "instruments", "plugins": "plugins"}
 """Source folder -> the sub-package of ``kincal`` it is installed as."""
-PLUGIN_MAY_IMPORT = {"errors", "files", "model", "plugin"}
+PLUGIN_MAY_IMPORT = {"kincal.plugin"}
+"""What a plugin folder may import: the plugin API's face, not the modules behind it."""
+DEPRECATED_ALIASES = {
+    "instrument": "kincal.plugin.instrument",
+    "hookspecs": "kincal.plugin.hookspecs",
+    "parameters": "kincal.model.parameters",
+    "plugin_manager": "kincal.plugin.manager",
+}
+"""The 0.1 module paths kept for one minor version (``kincal/NAME.py``) -> the module each aliases."""
 ROOT_NAMES = {"__version__"}
 """What a module may read from ``import kincal``."""
 
@@ -67,6 +77,8 @@ def core_modules() -> list[tuple[str, str, set[str]]]:
         parts = path.relative_to(REPO / "kincal").with_suffix("").parts
         if parts in (("__init__",), ("__main__",)):
             continue  # the public API and ``python -m kincal``: they may import from every layer
+        if len(parts) == 1 and parts[0] in DEPRECATED_ALIASES:
+            continue  # a deprecated 0.1 path (test_deprecated_aliases_import_only_their_module)
         layer = parts[0]
         package = ".".join(["kincal", *parts[:-1]]) if len(parts) > 1 else "kincal"
         out.append((path.relative_to(REPO).as_posix(), layer, imported_modules(path, package)))
@@ -100,6 +112,11 @@ def test_plugins_use_the_plugin_api_only(folder: str) -> None:
     wrong = []
     for path in sorted((REPO / folder).glob("*.py")):
         for module in sorted(imported_modules(path, f"kincal.{PLUGIN_FOLDERS[folder]}")):
-            if target_of(module) not in PLUGIN_MAY_IMPORT:
+            if module not in PLUGIN_MAY_IMPORT:
                 wrong.append(f"{path.relative_to(REPO).as_posix()} imports {module}")
-    assert not wrong, "a plugin may import kincal's errors, files, model and plugin packages only:\n" + "\n".join(wrong)
+    assert not wrong, "a plugin imports from kincal.plugin only (docs/plugins.md):\n" + "\n".join(wrong)
+
+
+def test_deprecated_aliases_import_only_their_module() -> None:
+    for name, target in DEPRECATED_ALIASES.items():
+        assert imported_modules(REPO / "kincal" / f"{name}.py", "kincal") == {target}, name

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import importlib
 import inspect
 import re
 import shutil
 import sys
 import textwrap
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
 import pluggy
 import pytest
+
+import kincal.plugin
 from kincal.instruments.ballbar import Ballbar
 
 from kincal.errors import PluginError, UnknownNameError
@@ -33,7 +37,7 @@ BUILTIN_INSTRUMENTS = ["ballbar", "laser_interferometer", "laser_tracker", "moti
 
 def plugin_file(folder: Path, name: str, body: str) -> Path:
     path = folder / f"{name}.py"
-    path.write_text("from kincal.plugin.hookspecs import hookimpl\n" + textwrap.dedent(body))
+    path.write_text("from kincal.plugin import hookimpl\n" + textwrap.dedent(body))
     return path
 
 
@@ -307,3 +311,71 @@ def test_every_hook_is_documented_with_its_signature() -> None:
 def test_plugin_manager_is_built_per_call() -> None:
     first, second = build_plugin_manager(autoload=False), build_plugin_manager(autoload=False)
     assert isinstance(first, pluggy.PluginManager) and first is not second
+
+
+def guide_imports() -> list[str]:
+    """Every ``from kincal... import ...`` statement in the code of docs/plugins.md (a bracketed one joined)."""
+    text = PLUGINS_GUIDE.read_text()
+    return [" ".join(m.group(0).split()) for m in re.finditer(r"^from kincal[\w.]* import (\([^)]*\)|[^\n]*)", text, re.MULTILINE)]
+
+
+def test_every_import_in_the_plugin_guide_works() -> None:
+    statements = guide_imports()
+    assert "from kincal.plugin import BlockReader, Instrument, Option, Parameter, Setup, hookimpl, key_path, translation_poses" in statements
+    for statement in statements:
+        exec(statement, {})  # noqa: S102 - the guide's own import lines
+    # and every name the guide shows as kincal.plugin's, in backticks
+    named = {n for n in re.findall(r"`kincal\.plugin\.(\w+)`", PLUGINS_GUIDE.read_text()) if n != "__all__" and not (ROOT / "kincal" / "plugin" / f"{n}.py").is_file()}
+    assert named <= set(kincal.plugin.__all__), sorted(named - set(kincal.plugin.__all__))
+
+
+def test_the_plugin_api_is_one_import_face() -> None:
+    assert kincal.plugin.__all__ == sorted(kincal.plugin.__all__)
+    for name in kincal.plugin.__all__:
+        assert getattr(kincal.plugin, name) is not None, name
+    assert kincal.plugin.hookimpl is hookspecs.hookimpl
+    assert kincal.plugin.Instrument is Ballbar.__mro__[1]
+    with pytest.raises(AttributeError, match="^module 'kincal.plugin' has no attribute 'Instrumnet'$"):
+        kincal.plugin.Instrumnet  # noqa: B018
+    # what the bundled instruments and plugins use is all there
+    for folder in ("instruments", "plugins"):
+        for path in sorted((ROOT / folder).glob("*.py")):
+            for names in re.findall(r"^from kincal\.plugin import \(?([^)]*?)\)?$", path.read_text(), re.MULTILINE | re.DOTALL):
+                assert {n.strip() for n in names.split(",") if n.strip()} <= set(kincal.plugin.__all__), path
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "names"),
+    [
+        ("kincal.instrument", "kincal.plugin.instrument", ("Instrument", "Setup", "Option", "BlockReader", "key_path", "translation_poses", "perpendicular_axes")),
+        ("kincal.hookspecs", "kincal.plugin.hookspecs", ("hookimpl", "hookspec", "kincal_instruments")),
+        ("kincal.parameters", "kincal.model.parameters", ("Parameter", "component_kind")),
+        ("kincal.plugin_manager", "kincal.plugin.manager", ("build_plugin_manager", "load_registry", "default_registry", "Registry")),
+    ],
+)
+def test_the_0_1_module_paths_still_import_with_a_deprecation_warning(old: str, new: str, names: tuple[str, ...], monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delitem(sys.modules, old, raising=False)
+    with pytest.warns(DeprecationWarning, match=rf"^{re.escape(old)} is deprecated and will be removed in kincal 0\.3; import from kincal\.plugin instead \(from kincal\.plugin import .+\)$"):
+        module = importlib.import_module(old)
+    for name in names:
+        assert getattr(module, name) is getattr(importlib.import_module(new), name), name
+
+
+def test_a_0_1_plugin_still_loads(tmp_path: Path) -> None:
+    """A third-party instrument written against 0.1's module paths: it warns, and it works."""
+    path = tmp_path / "old_gauge.py"
+    path.write_text(DIAL_GAUGE.read_text().replace(
+        "from kincal.plugin import BlockReader, ConfigError, Instrument, Option, Parameter, Setup, hookimpl, key_path, translation_poses",
+        "from kincal.errors import ConfigError\nfrom kincal.hookspecs import hookimpl\n"
+        "from kincal.instrument import BlockReader, Instrument, Option, Setup, key_path, translation_poses\nfrom kincal.parameters import Parameter",
+    ))
+    assert "from kincal.instrument import" in path.read_text()
+    for old in ("kincal.instrument", "kincal.hookspecs", "kincal.parameters"):
+        sys.modules.pop(old, None)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        registry = load_registry(build_plugin_manager(autoload=False, plugin_paths=[path]))
+    assert "dial_gauge" in registry.instruments
+    assert sorted(str(w.message).split(" is deprecated")[0] for w in caught if w.category is DeprecationWarning) == [
+        "kincal.hookspecs", "kincal.instrument", "kincal.parameters"]
+    assert {Path(w.filename).name for w in caught} == {"old_gauge.py"}  # the warning points at the plugin's own import
