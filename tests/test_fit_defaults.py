@@ -188,8 +188,6 @@ def arm_readings(arm):  # noqa: F811
 
 @pytest.mark.parametrize("mistake, message", [
     ("swap", r"the readings look mirrored \(two of the x, y, z columns swapped, or one negated\)"),
-    ("mm", r"the target positions spread 1\.\d+e\+03 times what the nominal machine moves its tool .*millimetres read as metres"),
-    ("degrees", r"joint 'elbow_joint' reaches .* rad, beyond ±2π: degrees read as radians\?"),
 ])
 def test_garbage_data_are_named_and_strict_makes_them_errors(arm, arm_readings, tmp_path, capsys, mistake, message):  # noqa: F811
     machine, _ = arm
@@ -206,6 +204,33 @@ def test_garbage_data_are_named_and_strict_makes_them_errors(arm, arm_readings, 
     assert __import__("re").search(message, err), err  # a warning, or in the error when the fit itself fails
     status, _, err = run_cli(capsys, "calibrate", str(ARM), str(bad), "--tip", "tool0", "--noise", "15um", "--strict", "--out", str(tmp_path / "strict"))
     assert status != 0 and __import__("re").search(message, err) and not (tmp_path / "strict").exists(), err
+
+
+@pytest.mark.parametrize("mistake, message", [
+    ("mm", r"bad\.csv: the target positions spread 1,0\d\d times as far as the nominal tool \(640 m against 0\.611 m RMS\): "
+           r"millimetres read as metres; give --length-unit mm \(in an experiment file: length_unit: mm\)$"),
+    ("m", r"bad\.csv: the target positions spread 0\.001 times as far as the nominal tool \(0\.00064 m against 0\.611 m RMS\): "
+          r"metres read as millimetres; give --length-unit m \(length_unit: m\)$"),
+    ("degrees", r"bad\.csv: 2 revolute joints reach beyond ±2π \('shoulder_lift_joint' \d+(\.\d+)? rad, 'elbow_joint' \d+\.\d+ rad\): "
+                r"degrees read as radians; give --angle-unit deg \(in an experiment file: angle_unit: deg\)$"),
+])
+def test_a_unit_mix_up_is_one_short_error_before_any_fit(arm, arm_readings, tmp_path, capsys, mistake, message):  # noqa: F811
+    machine, _ = arm
+    data = arm_readings
+    q, positions = data.q.copy(), data.positions.copy()
+    if mistake == "degrees":
+        q[:, 1:3] = np.degrees(q[:, 1:3])
+    bad = write_readings(tmp_path / "bad.csv", machine, dataclasses.replace(data, q=q, positions=positions))
+    unit = {"mm": [], "m": ["--length-unit", "mm"], "degrees": []}[mistake]
+    if mistake == "mm":
+        bad = write_readings(tmp_path / "bad.csv", machine, dataclasses.replace(data, positions=positions * 1000.0))
+    elif mistake == "m":  # a file in metres declared in mm: the prismatic joints would be read as mm too, the arm has none
+        pass
+    status, out, err = run_cli(capsys, "calibrate", str(ARM), str(bad), "--tip", "tool0", "--noise", "15um", *unit, "--out", str(tmp_path / "out"))
+    assert status == 2 and not (tmp_path / "out").exists()
+    assert err.count("\n") == 1 and len(err.replace(str(bad), "")) < 220, err
+    assert __import__("re").search(r"^kincal: error: .*" + message, err.rstrip("\n")), err
+    assert "did not converge" not in err and "set-up" not in err
 
 
 def test_strict_passes_good_data(arm, arm_readings, tmp_path, capsys):  # noqa: F811

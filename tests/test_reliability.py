@@ -700,8 +700,9 @@ def test_tiago_positions_in_millimetres_read_as_metres_suggest_the_length_unit(t
     status, _, err = cli(capsys, "calibrate", tiago / "tiago.urdf", in_mm, "--tip", "wrist_ft_tool_link", "--out", tmp_path / "out")
     error = [line for line in err.splitlines() if line.startswith("kincal: error:")]
     assert status == 2 and len(error) == 1, err
-    assert re.search(r"train_mm.csv: the target positions spread 1.\d+e\+03 times what the nominal machine moves its tool .*"
-                     r"millimetres read as metres \(give --length-unit mm, or length_unit: mm\)", error[0]), error[0]
+    assert re.search(r"train_mm.csv: the target positions spread 1,\d{3} times as far as the nominal tool .*"
+                     r"millimetres read as metres; give --length-unit mm \(in an experiment file: length_unit: mm\)$", error[0]), error[0]
+    assert "set-up" not in error[0] and "did not converge" not in error[0]  # no ball-bar advice from a fit that should not have run
     assert not (tmp_path / "out").exists()
 
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from kincal.errors import DataCheckError, KincalError, MeasurementFileError, PoseError
 from kincal.identification.eij_grid import EijGrid, InterpolationError
-from kincal.identification.diagnostics import RESIDUAL_RATIO_LIMIT, fit_checks, joint_unit_checks, unit_and_column_checks
+from kincal.identification.diagnostics import RESIDUAL_RATIO_LIMIT, check_units, fit_checks, joint_unit_checks, unit_and_column_checks
 from kincal.identification.experiment import Experiment, SetupEntry
 from kincal.identification.fit import fit
 from kincal.identification.least_squares import Estimate
@@ -406,6 +406,7 @@ def identify(
     parameters = experiment.parameters
     setups = build_setups(experiment, kinematics)
     held_setups = [setup_model(experiment, kinematics, entry) for entry in held_out.setups] if held_out else []
+    check_units([*experiment.setups, *(held_out.setups if held_out else [])], setups + held_setups, kinematics.machine)  # before any fit
     lap("graph")
     true_values = None
     if experiment.simulated:
@@ -429,7 +430,7 @@ def identify(
     hints = pruning_hints(experiment, kinematics)
     kinds = [kinematics.machine.joint(name).type for name in kinematics.machine.actuated]
     problems = [problem for entry, setup in zip(experiment.setups, setups)
-                for problem in unit_and_column_checks(entry, setup) + joint_unit_checks(entry, setup, kinematics.machine.actuated, kinds)]
+                for problem in unit_and_column_checks(entry, setup) + joint_unit_checks(entry, setup, kinematics.machine.actuated, kinds, kinematics.machine)]
     choice, fitted = None, None
     if options.parameters == "auto" and options.select == "cv":  # choosing the pruning tolerance is the data's choice of the model
         options = replace(options, parameters="full")
