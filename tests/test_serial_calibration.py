@@ -555,6 +555,18 @@ def test_cli_writes_urdf_results_and_report(capsys, tmp_path, arm):
         assert inputs[role]["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
     report = (out / "report.html").read_text()
     assert "data:image/png;base64," in report and "<table>" in report
+    # the cross-validation was a report of this run: experiment.yaml does not ask every later command to repeat it
+    written = yaml.safe_load((out / "experiment.yaml").read_text())
+    assert "cross_validate" not in written["fit"] and written["fit"]["seed"] == 0
+    status, stdout, err = run_cli(capsys, "run", str(out / "experiment.yaml"))
+    assert status == 0 and "cross-validation (" not in stdout, err  # parameters: auto may still choose by its own 5 folds
+    written["fit"]["cross_validate"] = None  # written out by a person: null is "none", as when left out
+    (tmp_path / "null.yaml").write_text(yaml.safe_dump(written))
+    status, stdout, err = run_cli(capsys, "run", str(tmp_path / "null.yaml"), "--cross-validate", "3")
+    assert status == 0 and "cross-validation (3-fold" in stdout, err
+    written["fit"]["cross_validate"] = 1
+    (tmp_path / "one.yaml").write_text(yaml.safe_dump(written))
+    assert_user_error(*run_cli(capsys, "run", str(tmp_path / "one.yaml"))[::2], r"one\.yaml: fit\.cross_validate: expected a whole number >= 2, got 1$")
     # the same files, from the SI file, agree: units were converted
     si = write_csv(tmp_path / "si.csv", machine.moving_joints, train.q, train.positions)
     status, _, err = run_cli(capsys, "calibrate", str(ARM), str(si), "--tip", "tool0", "--out", str(out), "--noise", "0.015mm")

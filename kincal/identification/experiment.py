@@ -276,7 +276,7 @@ def experiment_from_document(document: Any, path: Path, registry: Registry | Non
         fit["select"] = block.choice("select", SELECTIONS, "none")
         fit["prior"] = block.choice("prior", PRIORS, "none")
         fit["prior_scale"] = block.number("prior_scale", 1.0, above=0)
-        if block.has("cross_validate"):
+        if block.get("cross_validate", None) is not None:  # null: none, as when the key is left out
             values["cross_validate"] = block.whole("cross_validate", 2, 5)
         values["fold_seed"] = block.whole("seed", 0, 0)
     values["fit"] = FitOptions(**fit)

@@ -236,8 +236,6 @@ def experiment_document(machine: Machine, measurements: Path, options: SerialOpt
         "parameters": fit.parameters, "loss": fit.loss, "outlier_k": fit.outlier_k, "select": fit.select, "prior": fit.prior,
         "prior_scale": fit.prior_scale, "seed": options.seed,
     }
-    if options.cross_validate:
-        fit_block["cross_validate"] = options.cross_validate
     limits = {} if options.max_readings is None else {"limits": {"readings": options.max_readings}}
     return {
         "kincal_experiment": 1,
@@ -346,6 +344,8 @@ def calibrate(
     document = experiment_document(machine, measurements, options)
     where = where or measurements.with_name("experiment.yaml")
     experiment = experiment_from_document(document, where, registry)
+    if options.cross_validate:  # a report of this calibration, not part of the model: experiment.yaml does not repeat it
+        experiment = replace(experiment, cross_validate=options.cross_validate)
     entry = experiment.setups[0]
     check_target_moves(entry.postures, options.noise)
     held_out = None
