@@ -702,3 +702,22 @@ def test_joint_targets_outside_the_limits_are_a_warning(arm6r, tmp_path):
     path.write_text(",".join(ARM_JOINTS) + "\n0,-1,1,0,1,0\n0,-1,3.2,0,1,0\n", encoding="utf-8")
     trajectory = read_trajectory(path, machine)
     assert trajectory.warnings == (f"{path}: joint 'elbow_joint' is outside its URDF limits [-3.14159, 3.14159] on 1 row(s): line(s) 3",)
+
+
+def test_cli_takes_the_fitting_flags_of_run(tmp_path, capsys, run_cli):
+    """A fit tuned on the command line is the one compensated: --parameters none identifies no machine error, so A sends nominal commands."""
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text("x,y,z\n0,0,-0.9\n0.1,0.05,-1.0\n", encoding="utf-8")
+    nominal = tmp_path / "none.csv"
+    argv = ["compensate", str(PAPER), "--trajectory", str(trajectory), "--strategy", "A", "--loss", "huber", "--noise", "none"]
+    assert run_cli([*argv, "--parameters", "none", "--out", str(nominal)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.splitlines()[0].startswith("strategy  A") and "  nc" not in printed  # no error source in the NC
+    assert run_cli([*argv, "--out", str(tmp_path / "full.csv")]) == 0
+    assert "left_ground_axial" in capsys.readouterr().out
+
+    def rows(path):
+        return np.array([[float(v) for v in line.split(",")] for line in path.read_text().splitlines() if line[:1].isdigit()])
+
+    none, full = rows(nominal), rows(tmp_path / "full.csv")  # sample, x, y, z, left_q, right_q, back_q, d_x, d_y, d_z
+    assert np.abs(full[:, 4:7] - none[:, 4:7]).max() == pytest.approx(4.83e-6, rel=0.01)  # the identified errors move the commands

@@ -167,3 +167,32 @@ def test_predict_does_not_overwrite_a_file_it_did_not_write(arm, calibrated_fold
     joints.write_text(",".join(machine.actuated) + "\n" + ",".join(["0.1"] * 6) + "\n")
     status, _, err = run_cli(capsys, "predict", str(calibrated_folder / "experiment.yaml"), str(joints), "--out", str(poses))
     assert status == 2 and "refusing to overwrite a file kincal did not write" in err
+
+
+def test_kincal_predict_takes_the_fitting_flags(arm, calibrated_folder, tmp_path, capsys):
+    """--parameters offsets predicts with the offsets-only fit, as identify with that option does; an old experiment's
+    cross_validate is not repeated (predict shows none)."""
+    import dataclasses
+
+    import yaml
+
+    from kincal.identification.experiment import load_experiment
+    from kincal.identification.pipeline import identify
+
+    machine, _ = arm
+    q = random_postures(machine, 3, 66)
+    poses = tmp_path / "joints.csv"
+    poses.write_text(",".join(machine.actuated) + "\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in q) + "\n")
+    old = yaml.safe_load((calibrated_folder / "experiment.yaml").read_text())
+    old["fit"]["cross_validate"] = 40  # what kincal 0.1's calibrate --cross-validate 40 wrote
+    (tmp_path / "old.yaml").write_text(yaml.safe_dump(old))
+    out = tmp_path / "predicted.csv"
+    status, text, err = run_cli(capsys, "predict", str(tmp_path / "old.yaml"), str(poses), "--parameters", "offsets", "--out", str(out))
+    assert status == 0, err
+    lines = out.read_text().splitlines()
+    table = np.array([[float(v) for v in line.split(",")] for line in lines[lines.index(",".join(PREDICTION_COLUMNS)) + 1:]])
+    experiment = load_experiment(calibrated_folder / "experiment.yaml")
+    offsets = identify(dataclasses.replace(experiment, fit=dataclasses.replace(experiment.fit, parameters="offsets")))
+    expected = predict(offsets, joints=q)
+    np.testing.assert_allclose(table[:, 1:4], expected.positions, atol=1e-9)
+    assert not np.allclose(table[:, 1:4], predict(identify(experiment), joints=q).positions, atol=1e-6)  # not the default fit

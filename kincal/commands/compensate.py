@@ -16,7 +16,8 @@ import sys
 from pathlib import Path
 
 from kincal.commands import registry_from
-from kincal.commands.run import measurement_file
+from kincal.commands.fitting import add_fitting_arguments
+from kincal.commands.run import add_simulation_arguments, apply_overrides, measurement_file
 from kincal.compensation.calibrated_machine import calibrated_machine_outputs
 from kincal.compensation.nc_parameters import NC_MARKER, TABLE_MARKER, correction_table_text, nc_parameters_text
 from kincal.compensation.residual_error import compare_strategies
@@ -25,7 +26,7 @@ from kincal.compensation.trajectory_files import COMMANDS_MARKER, commands_text,
 from kincal.errors import CompensationError, ConfigError, PoseError
 from kincal.files.output_files import check_writable, write_all
 from kincal.identification.experiment import load_experiment
-from kincal.identification.pipeline import Identification, identify
+from kincal.identification.pipeline import Identification, check_strictly, identify
 from kincal.model.kinematics import Kinematics
 from kincal.report.results import RESULTS_MARKER, finite, results_document, results_text
 from kincal.report.units import parameter_display
@@ -67,11 +68,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "(simulated experiments: every strategy's residual on the true machine, with a radial-error plot per circle)")
     parser.add_argument("--jit", action="store_true", default=None,
                         help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+    add_simulation_arguments(parser)
+    add_fitting_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    experiment = load_experiment(args.experiment, registry_from(args))
+    experiment = apply_overrides(load_experiment(args.experiment, registry_from(args)), args)
+    if args.cross_validate is None and not args.report:  # a report nothing here shows (an experiment.yaml of kincal 0.1 may ask for it)
+        experiment = dataclasses.replace(experiment, cross_validate=None)
     files = None
     if args.measurements is not None:
         experiment = dataclasses.replace(experiment, simulated=False, true_errors={})
@@ -95,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
             check_writable(path, marker, error=CompensationError)
 
     identification = identify(experiment, files, Kinematics(machine, jit=args.jit))
+    if args.strict:
+        check_strictly(identification)
     compensation = compensate(identification, args.strategy, args.extra)
     nc = NcModel(identification.kinematics, compensation)
     try:

@@ -1,4 +1,4 @@
-"""The fitting flags every identifying command shares (``run``, ``identify``, ``calibrate``).
+"""The fitting flags every identifying command shares (``run``, ``identify``, ``calibrate``, ``compensate``, ``predict``).
 
 Each flag overrides the experiment file's ``pruning`` and ``fit`` blocks
 (``docs/experiment-format.md``); unset flags leave the file's values.
@@ -33,8 +33,8 @@ def add_fitting_arguments(parser: argparse.ArgumentParser) -> None:
                        help="K-fold cross-validation of registration only, offsets and full (K = number of samples: leave-one-out)")
     group.add_argument("--fold-seed", type=int, metavar="N", help="shuffle of the cross-validation folds (default 0)")
     group.add_argument("--strict", action="store_true",
-                       help="the data checks (a unit mix-up, swapped columns, residuals far above the noise, many outliers) are errors: "
-                            "exit non-zero, nothing written")
+                       help="the data checks (swapped columns, residuals far above the noise, many outliers, joints outside their limits) are errors: "
+                            "exit 1, nothing written")
     group.add_argument("--correlation-tolerance", type=float, metavar="TOL",
                        help="pruning: drop an error source whose effect is within TOL (sine of angle) of the kept ones' (default 1e-3)")
     group.add_argument("--observability-ratio", type=float, metavar="RATIO",

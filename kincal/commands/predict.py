@@ -13,15 +13,18 @@ kincal did not write.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
 from kincal.commands import registry_from
+from kincal.commands.fitting import add_fitting_arguments
+from kincal.commands.run import add_simulation_arguments, apply_overrides
 from kincal.compensation.trajectory_files import read_trajectory
 from kincal.errors import ConfigError, PoseError
 from kincal.files.output_files import check_writable, exact_number, write_output
 from kincal.identification.experiment import load_experiment
-from kincal.identification.pipeline import identify
+from kincal.identification.pipeline import check_strictly, identify
 from kincal.identification.prediction import Prediction, predict
 from kincal.model.kinematics import Kinematics
 
@@ -43,12 +46,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "or the machine's task coordinates (x,y,z in m; rx,ry,rz in rad): reached by the nominal inverse kinematics")
     parser.add_argument("--out", type=Path, metavar="PREDICTED.csv", help="also write the predictions: " + ", ".join(PREDICTION_COLUMNS))
     parser.add_argument("--setup", metavar="INSTRUMENT/SETUP", help="the set-up whose instrument reads (default: the first given by postures)")
-    parser.add_argument("--jit", action="store_true", help="compile the kinematics to C with the system compiler (cached on disk)")
+    parser.add_argument("--jit", action="store_true", default=None,
+                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+    add_simulation_arguments(parser)
+    add_fitting_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    experiment = load_experiment(args.experiment, registry_from(args))
+    experiment = apply_overrides(load_experiment(args.experiment, registry_from(args)), args)
+    if args.cross_validate is None:  # predict shows no cross-validation (an experiment.yaml of kincal 0.1 may ask for it)
+        experiment = dataclasses.replace(experiment, cross_validate=None)
     trajectory = read_trajectory(args.poses, experiment.machine)
     if args.out is not None:
         if args.out.resolve() == args.poses.resolve():
@@ -57,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
     for warning in trajectory.warnings:
         print(f"kincal: warning: {warning}", file=sys.stderr)
     result = identify(experiment, kinematics=Kinematics(experiment.machine, jit=args.jit))
+    if args.strict:
+        check_strictly(result)
     try:
         if trajectory.joints is not None:
             prediction = predict(result, joints=trajectory.joints, setup=args.setup)

@@ -25,9 +25,14 @@ from kincal.report.results import RESULTS_MARKER, format_table, results_document
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("run", help="run an experiment: simulate or read measurements, identify, report")
     add_common_arguments(parser)
-    parser.add_argument("--noise", help="override the simulation noise: none, datasheet, or a factor of the datasheet noise")
-    parser.add_argument("--seed", type=int, help="override the simulation's random seed")
+    add_simulation_arguments(parser)
     parser.set_defaults(func=run)
+
+
+def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--noise`` and ``--seed``: overrides of a simulated experiment's noise (``run``, ``compensate``, ``predict``)."""
+    parser.add_argument("--noise", help="simulated experiments: override the simulation noise: none, datasheet, or a factor of the datasheet noise")
+    parser.add_argument("--seed", type=int, help="simulated experiments: override the seed of the simulated noise (simulation.seed)")
 
 
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,9 +53,10 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
 def apply_overrides(experiment: Experiment, args: argparse.Namespace) -> Experiment:
     """The experiment with the command line's overrides."""
     changes: dict[str, object] = {}
-    if args.eij == "exact":
+    eij = getattr(args, "eij", None)  # compensate and predict take the fitting and simulation overrides only
+    if eij == "exact":
         changes["eij_method"] = "exact"
-    elif args.eij == "grid":
+    elif eij == "grid":
         if not experiment.grid_shape:
             raise ConfigError("--eij grid needs 'eij.shape' in the experiment file", str(experiment.path))
         changes["eij_method"] = "grid"
