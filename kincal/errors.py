@@ -61,7 +61,8 @@ class UnknownNameError(KincalError):
     Args:
         kind: what kind of name it is (``joint``, ``frame``, ...).
         name: the unknown name.
-        available: the names that do exist (listed in the message).
+        available: the names that do exist (listed in the message, the first 40; the closest ones,
+            :func:`closest_names`, first as ``did you mean ...?``).
         where: the file and key where the name was written.
     """
 
@@ -69,8 +70,30 @@ class UnknownNameError(KincalError):
         self.kind = kind
         self.name = name
         self.available = list(available)
-        shown = ", ".join(self.available[:40]) + (", ..." if len(self.available) > 40 else "")
-        super().__init__(f"unknown {kind} {_SHOWN.repr(name)}; available: {shown or '(none)'}", where)
+        self.suggestions = closest_names(name, self.available)
+        more = len(self.available) - 40
+        shown = ", ".join(self.available[:40]) + (f", ... ({more} more)" if more > 0 else "")
+        options = [_SHOWN.repr(s) for s in self.suggestions]
+        mean = f" (did you mean {' or '.join([', '.join(options[:-1]), options[-1]] if len(options) > 1 else options)}?)" if options else ""
+        super().__init__(f"unknown {kind} {_SHOWN.repr(name)}{mean}; available: {shown or '(none)'}", where)
+
+
+def closest_names(name: object, available: list[str], count: int = 3) -> list[str]:
+    """Up to ``count`` names of ``available`` a user most likely meant by ``name``.
+
+    The names that contain it, or that it contains (``wrist_ft_tool`` -> ``wrist_ft_tool_link``),
+    ignoring case, the shortest first; then :func:`difflib.get_close_matches` (a misspelling).
+    """
+    if not isinstance(name, str) or not name:
+        return []
+    import difflib
+
+    lowered = name.lower()
+    inside = sorted((a for a in available if a.lower() != lowered and (lowered in a.lower() or (len(a) >= 3 and a.lower() in lowered))),
+                    key=lambda a: (abs(len(a) - len(name)), a))
+    close = difflib.get_close_matches(name, available, n=count, cutoff=0.75)
+    found = list(dict.fromkeys([*inside, *close]))[:count]
+    return found if len(found) < len(available) else []  # every name alike (bb/A, bb/B, bb/C): the list says it
 
 
 class PoseError(KincalError):

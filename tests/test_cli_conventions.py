@@ -207,7 +207,7 @@ def test_eij_q_of_the_tsai_pkm_is_the_central_difference_of_its_forward_solve(ts
 def test_eij_q_accepts_units_and_names_unknown_joints(capsys):
     status, out, err = run(capsys, "eij", "arm6r", "--q", "shoulder_pan_joint=1", "elbow=30deg")
     assert (status, out) == (2, "")
-    assert err == ("kincal: error: --q: unknown actuated joint 'elbow'; available: shoulder_pan_joint, shoulder_lift_joint, "
+    assert err == ("kincal: error: --q: unknown actuated joint 'elbow' (did you mean 'elbow_joint'?); available: shoulder_pan_joint, shoulder_lift_joint, "
                    "elbow_joint, wrist_1_joint, wrist_2_joint, wrist_3_joint\n")
     status, _, err = run(capsys, "eij", "tsai_pkm", "--q", "left_q=0.9")
     assert status == 2 and "missing right_q, back_q" in err

@@ -94,7 +94,7 @@ def test_eij_json_equals_the_kinematics(capsys, tsai, pose):
 
 
 def test_unknown_machine_lists_the_available_ones(capsys):
-    assert_user_error(*run(capsys, "show", "tsai"), r"^kincal: error: unknown machine 'tsai'; available: .*arm6r, .*tsai_pkm")
+    assert_user_error(*run(capsys, "show", "tsai"), r"^kincal: error: unknown machine 'tsai' \(did you mean 'tsai_pkm'\?\); available: .*arm6r, .*tsai_pkm")
 
 
 def test_missing_machine_file(capsys, tmp_path):

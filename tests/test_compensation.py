@@ -260,7 +260,7 @@ def test_nc_parameter_file_round_trip_and_bad_files(paper, tmp_path):
     assert np.array_equal(back.nc_values, compensation.nc_values) and np.array_equal(back.extra_values, compensation.extra_values)
     text = path.read_text()
     for old, new, error, message in [
-        ("name: left_ground_y,", "name: left_ground_w,", UnknownNameError, "unknown error source 'left_ground_w'; available: left_ground_y"),
+        ("name: left_ground_y,", "name: left_ground_w,", UnknownNameError, "unknown error source 'left_ground_w' \\(did you mean 'left_ground_z', 'left_ground_y' or 'left_ground_axial'\\?\\); available: left_ground_y"),
         ("name: left_ground_y, index: 1, unit: m", "name: left_torsion, index: 15, unit: rad", CompensationError, "'left_torsion' is not in the NC model"),
         ("machine: tsai_pkm", "machine: arm6r", ConfigError, "the file is for machine 'arm6r'"),
         ("  - {name: left_ground_y, index: 1, unit: m, value: ", "  - {name: left_ground_y, index: 1, unit: rad, value: ", ConfigError, "'left_ground_y' is in m"),

@@ -235,7 +235,7 @@ def test_setup_leaving_the_workspace_names_the_setup_and_sample(tmp_path):
     ("change", "error", "message"),
     [
         (lambda d: d.update(colour="red"), ConfigError, r"unknown key 'colour'"),
-        (lambda d: d["instruments"][0].update(type="tracker"), UnknownNameError, r"unknown instrument 'tracker'; available: .*ballbar"),
+        (lambda d: d["instruments"][0].update(type="tracker"), UnknownNameError, r"unknown instrument 'tracker' \(did you mean 'laser_tracker'\?\); available: .*ballbar"),
         (lambda d: d["simulation"]["true_errors"].update(nothing=1e-6), UnknownNameError, r"unknown error source 'nothing'"),
         (lambda d: d["simulation"]["true_errors"].update(back_torsion="50 um"), UnitError, r"'um' is not a unit of angle"),
         (lambda d: d.update(preferred=["nope"]), UnknownNameError, r"preferred\[0\]"),

@@ -81,7 +81,7 @@ YAML_CASES = [
     ("unknown key in an es", lambda d: d["error_sources"][0].update(colour="red"), ConfigError, "error_sources[0].colour",
      r"unknown key 'colour'; accepted: name, index, joint, component, tolerance"),
     ("unknown es joint", lambda d: d["error_sources"][0].update(joint="left_jX"), UnknownNameError, "error_sources[0].joint",
-     r"unknown joint 'left_jX'; available: left_j1, left_j2, left_q, left_j4, left_j5, right_j1, .*tool_mount$"),
+     r"unknown joint 'left_jX' \(did you mean 'left_j5', 'left_j4' or 'left_j2'\?\); available: left_j1, left_j2, left_q, left_j4, left_j5, right_j1, .*tool_mount$"),
     ("unknown tool frame", lambda d: d.update(tool="spindle"), UnknownNameError, "tool",
      r"unknown frame 'spindle'; available: back_end, .*base_link, .*platform, .*tool$"),
     ("unknown base frame", lambda d: d.update(base="floor"), UnknownNameError, "base",
@@ -91,7 +91,7 @@ YAML_CASES = [
     ("unknown loop type", lambda d: d["loops"][1].update(type="spherical"), ConfigError, "loops[1].type",
      r"expected one of full, position, got 'spherical'$"),
     ("unknown actuated joint", lambda d: d.update(actuated=["left_q", "right_q", "back_qq"]), UnknownNameError, "actuated[2]",
-     r"unknown actuated joint 'back_qq'; available: left_j1, .*back_q, "),
+     r"unknown actuated joint 'back_qq' \(did you mean 'back_q'\?\); available: left_j1, .*back_q, "),
     # without the back loop the back strut is on no path from the root to the tool: the loop is missing, the joint exists
     ("actuated joint of a dropped loop", lambda d: d["loops"].pop(), MachineDefinitionError, "actuated[2]",
      r"actuated joint 'back_q' is not connected to the tool: no loop closes its chain, which ends at link\(s\) back_end and is on no "

@@ -74,7 +74,7 @@ def test_unknown_instrument_lists_the_available_ones() -> None:
     registry = load_registry(build_plugin_manager(autoload=False))
     with pytest.raises(
         UnknownNameError,
-        match=r"^exp\.yaml:instruments\[0\]\.type: unknown instrument 'tracker'; available: ballbar, laser_interferometer, laser_tracker, motion_capture, motion_capture_pose, touch_probe$",
+        match=r"^exp\.yaml:instruments\[0\]\.type: unknown instrument 'tracker' \(did you mean 'laser_tracker'\?\); available: ballbar, laser_interferometer, laser_tracker, motion_capture, motion_capture_pose, touch_probe$",
     ):
         registry.instrument("tracker", "exp.yaml:instruments[0].type")
     with pytest.raises(UnknownNameError, match=r"^m\.yaml:error_functions\[0\]\.basis: unknown basis 'spline'; available: fourier, polynomial$"):

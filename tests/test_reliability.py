@@ -846,7 +846,7 @@ def test_a_name_with_a_line_break_gives_a_one_line_message(tmp_path, capsys, nam
     from kincal.errors import UnknownNameError
 
     path = tsai_copy(tmp_path, machine=lambda text: text.replace("joint: left_j1", f"joint: {json.dumps(name)}", 1))  # a YAML "..." string
-    error = raises(UnknownNameError, r"tsai_pkm.yaml: error_sources\[0\].joint: unknown joint 'left\\(n|u2028|r|x85)j1'; available: ", load_machine, path)
+    error = raises(UnknownNameError, r"tsai_pkm.yaml: error_sources\[0\].joint: unknown joint 'left\\(n|u2028|r|x85)j1' \(did you mean 'left_j1'\?\); available: ", load_machine, path)
     assert len(str(error).splitlines()) == 1 and error.name == name  # the field keeps the name as written
     status, _, err = cli(capsys, "show", path)
     assert_one_line_error(status, err, "unknown joint 'left")

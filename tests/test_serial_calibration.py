@@ -582,7 +582,10 @@ def test_cli_fix_supplies_a_chain_joint_missing_from_the_csv(capsys, tmp_path, a
     data = simulated(arm, 40, 71, realistic_errors(machine), q=q)
     csv = write_csv(tmp_path / "five.csv", machine.moving_joints[:5], q[:, :5], data.positions)
     status, _, err = run_cli(capsys, "calibrate", str(ARM), str(csv), "--tip", "tool0")
-    assert_user_error(status, err, r"missing joint column\(s\) wrist_3_joint .*--fix NAME=VALUE")
+    assert_user_error(status, err, r"missing joint column\(s\) wrist_3_joint .*--fix NAME=VALUE, or end the chain before them with --tip LINK\); "
+                                   r"the chain's joints are: shoulder_pan_joint, .*, wrist_3_joint$")
+    status, _, err = run_cli(capsys, "calibrate", str(ARM), str(csv))  # the chain was the longest one: say so
+    assert_user_error(status, err, r"--tip LINK\); the chain's joints are: .*; without --tip the chain ends at 'tool0', the end of the URDF's longest chain$")
     status, stdout, err = run_cli(capsys, "calibrate", str(ARM), str(csv), "--tip", "tool0", "--fix", "wrist_3_joint=0.25", "--noise", "15um")
     assert status == 0, err
     assert "parameters identified" in stdout
@@ -720,7 +723,8 @@ def test_library_errors_are_named(tmp_path, arm):
     ("j1,j2,x,y,z\n", r"c\.csv:1: the file has a header but no data rows"),
     ("j1,j1,x,y,z\n", r"c\.csv:1: column 'j1' appears twice in the header"),
     ("j1,j2,x,y,z,qx,qy,qz\n", r"c\.csv:1: a full pose needs all of qx,qy,qz,qw; missing: qw"),
-    ("j1,x,y,z\n", r"c\.csv:1: missing joint column\(s\) j2 \(on the calibrated chain; give them, or fix them with --fix NAME=VALUE\)"),
+    ("j1,x,y,z\n", r"c\.csv:1: missing joint column\(s\) j2 \(on the calibrated chain; give them, fix them with --fix NAME=VALUE, "
+                   r"or end the chain before them with --tip LINK\)"),
 ])
 def test_csv_reader_messages(tmp_path, text, pattern):
     path = tmp_path / "c.csv"
@@ -791,3 +795,21 @@ def test_summary_says_when_cross_validation_prefers_a_smaller_model(capsys, tmp_
     status, _, err = run_cli(capsys, "calibrate", str(TIAGO / "tiago.urdf"), str(TIAGO / "train.csv"), "--tip", TIAGO_TIP,
                              "--out", str(tmp_path / "default"), "--cross-validate", "5")
     assert status == 0 and "overfits" not in err, err
+
+
+@needs_datasets
+@pytest.mark.parametrize("tip, meant", [
+    ("wrist_ft_tool", r"'wrist_ft_tool_link' or 'wrist_ft_link'"),
+    ("wrist_ft_tol_link", r"'wrist_ft_tool_link' or 'wrist_ft_link'"),
+    ("tool", r"'arm_tool_link', 'gripper_tool_link' or 'wrist_ft_tool_link'"),
+])
+def test_a_wrong_tip_names_the_closest_links(capsys, tip, meant):
+    status, _, err = run_cli(capsys, "calibrate", str(TIAGO / "tiago.urdf"), str(TIAGO / "train.csv"), "--tip", tip)
+    assert_user_error(status, err, rf"tiago\.urdf: unknown frame '{tip}' \(did you mean {meant}\?\); available: base_footprint, .*, \.\.\. \(\d+ more\)$")
+
+
+def test_unknown_names_suggest_the_closest_only_when_one_is_close():
+    from kincal.errors import UnknownNameError
+
+    assert str(UnknownNameError("machine", "tsai_pkn", ["arm6r", "tsai_pkm"])) == "unknown machine 'tsai_pkn' (did you mean 'tsai_pkm'?); available: arm6r, tsai_pkm"
+    assert str(UnknownNameError("machine", "robot", ["arm6r", "tsai_pkm"])) == "unknown machine 'robot'; available: arm6r, tsai_pkm"

@@ -16,7 +16,7 @@ from pathlib import Path
 from kincal.commands import registry_from
 from kincal.commands.fitting import add_fitting_arguments, fit_changes, folds
 from kincal.commands.run import print_warnings
-from kincal.errors import ConfigError, UnitError
+from kincal.errors import ConfigError, MeasurementFileError, UnitError
 from kincal.files.joint_csv import unit_factor
 from kincal.files.units import ANGLE_UNITS, LENGTH_UNITS, parse_quantity
 from kincal.identification.limits import MAX_READINGS
@@ -94,7 +94,12 @@ def run(args: argparse.Namespace) -> int:
     machine = load_serial(args.urdf, args.tip)
     options = options_from(args, parse_fixed(args.fix, machine, args.length_unit, args.angle_unit))
     where = (args.out or args.measurements.parent) / "experiment.yaml"
-    calibration = calibrate(args.urdf, args.measurements, tip=args.tip, options=options, validate=args.validate, registry=registry_from(args), where=where)
+    try:
+        calibration = calibrate(args.urdf, args.measurements, tip=args.tip, options=options, validate=args.validate, registry=registry_from(args), where=where)
+    except MeasurementFileError as error:
+        if args.tip is not None or "missing joint column" not in error.message:
+            raise
+        raise MeasurementFileError(f"{error.message}; without --tip the chain ends at '{machine.tool}', the end of the URDF's longest chain", error.where) from error
     if args.strict:
         check_strictly(calibration.identification)
     print_warnings(calibration.identification)

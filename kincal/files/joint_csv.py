@@ -277,7 +277,8 @@ def _check_header(header: list[str], joint_kinds: Mapping[str, str], required: S
     if extra or missing:
         parts = []
         if missing:
-            parts.append(f"missing joint column(s) {', '.join(missing)} (on the calibrated chain; give them, or fix them with --fix NAME=VALUE)")
+            parts.append(f"missing joint column(s) {', '.join(missing)} (on the calibrated chain; give them, fix them with --fix NAME=VALUE, "
+                         "or end the chain before them with --tip LINK)")
         if extra:
             parts.append(f"unexpected column(s) {', '.join(extra)} (not moving joints of the URDF)")
         raise MeasurementFileError(
