@@ -131,3 +131,36 @@ def test_a_real_process_exits_2_with_one_line(argv):
     assert result.stdout == ""
     assert len(result.stderr.splitlines()) == 1, result.stderr
     assert result.stderr.startswith("kincal: error: ") and result.stderr.endswith("\n")
+
+
+@pytest.mark.parametrize("command", ["run", "identify"])
+def test_run_out_refuses_a_folder_kincal_did_not_write(capsys, tmp_path, command):
+    """As calibrate does, before any work: the user's folder is left as it was."""
+    foreign = tmp_path / "notes"
+    foreign.mkdir()
+    (foreign / "todo.txt").write_text("mine\n")
+    assert_user_error(*run(capsys, command, str(MACHINES / "tsai_pkm" / "paper_experiment.yaml"), "--out", str(foreign)),
+                      r"^kincal: error: .*notes: refusing to replace a folder that is not empty and was not written by kincal; choose another --out$")
+    assert sorted(p.name for p in foreign.iterdir()) == ["todo.txt"]
+    (tmp_path / "a_file").write_text("x")
+    assert_user_error(*run(capsys, command, str(MACHINES / "tsai_pkm" / "paper_experiment.yaml"), "--out", str(tmp_path / "a_file")),
+                      r"a_file: --out must be a folder; a file of that name exists$")
+
+
+def test_run_out_replaces_its_own_output(capsys, tmp_path):
+    out = tmp_path / "results"
+    for _ in range(2):
+        status, _, err = run(capsys, "run", str(MACHINES / "tsai_pkm" / "paper_experiment.yaml"), "--out", str(out))
+        assert status == 0, err
+    assert sorted(p.name for p in out.iterdir()) == ["measurements", "report.html", "results.json"]
+
+
+@pytest.mark.parametrize("command", ["run", "identify", "compensate", "predict", "plan"])
+def test_an_experiment_command_on_a_machine_file_says_what_the_file_is(capsys, tmp_path, command):
+    extra = {"compensate": ["--trajectory", "t.csv", "--out", str(tmp_path / "c.csv")], "predict": ["t.csv"]}.get(command, [])
+    assert_user_error(*run(capsys, command, str(MACHINES / "tsai_pkm" / "tsai_pkm.yaml"), *extra),
+                      r"tsai_pkm\.yaml: this is a machine file \(kincal_machine\), not an experiment: kincal show FILE describes it; "
+                      r"an experiment names it with 'machine:' .*\(e\.g\. machines/tsai_pkm/paper_experiment\.yaml")
+    assert_user_error(*run(capsys, command, str(MACHINES / "arm6r" / "arm6r.urdf"), *extra),
+                      r"arm6r\.urdf: this is a URDF \(a robot\), not an experiment: kincal show FILE describes the machine, "
+                      r"kincal calibrate FILE MEASUREMENTS\.csv calibrates a serial robot; the command takes an experiment YAML")

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from kincal.commands import registry_from
-from kincal.commands.run import add_common_arguments, apply_overrides, finish, held_out, measurement_file, note_large_work
+from kincal.commands.run import add_common_arguments, apply_overrides, check_output_folder, finish, held_out, measurement_file, note_large_work
 from kincal.identification.experiment import load_experiment
 from kincal.identification.pipeline import identify
 from kincal.model.kinematics import Kinematics
@@ -28,6 +28,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
+    check_output_folder(args.out)
     experiment = apply_overrides(load_experiment(args.experiment, registry_from(args)), args)
     experiment = dataclasses.replace(experiment, simulated=False, true_errors={})
     files = [measurement_file(args.measurements, entry) if args.measurements else entry.measurements for entry in experiment.setups]

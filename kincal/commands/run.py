@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import sys
 import tempfile
@@ -14,12 +15,12 @@ from kincal.commands import registry_from
 from kincal.commands.fitting import add_fitting_arguments, with_fitting
 from kincal.errors import ConfigError
 from kincal.files.measurement_csv import MARKER as MEASUREMENT_MARKER
-from kincal.files.output_files import Output, write_all
+from kincal.files.output_files import Output, check_replaceable_folder, write_all
 from kincal.identification.experiment import Experiment, SetupEntry, load_experiment
 from kincal.identification.limits import MAX_GRID_NODES, MAX_READINGS, check_limits
 from kincal.identification.pipeline import HeldOut, Identification, check_strictly, identify
 from kincal.model.kinematics import Kinematics
-from kincal.report.results import RESULTS_MARKER, format_table, results_document, results_text
+from kincal.report.results import RESULTS_MARKER, SCHEMA, format_table, results_document, results_text
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -102,8 +103,28 @@ def measurement_file(folder: Path, entry: SetupEntry) -> Path:
     return folder / f"{entry.instrument_label}_{entry.setup.label}.csv"
 
 
+def check_output_folder(folder: Path | None) -> None:
+    """Refuse an ``--out`` that exists and is neither empty nor kincal's output, before any work (as ``calibrate`` does).
+
+    Raises:
+        ConfigError: a file of that name exists, or a folder kincal did not write.
+    """
+    if folder is not None:
+        check_replaceable_folder(folder, is_results_folder, error=ConfigError, option="--out", writer="kincal")
+
+
+def is_results_folder(folder: Path) -> bool:
+    """Whether ``folder`` holds a kincal output: a ``results.json`` written by kincal (its first line, then its schema)."""
+    try:
+        with open(folder / "results.json", encoding="utf-8") as file:
+            return json.loads(file.read()).get("schema") == SCHEMA
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
 def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
+    check_output_folder(args.out)
     experiment = apply_overrides(load_experiment(args.experiment, registry_from(args)), args)
     note_large_work(experiment)
     loaded = time.perf_counter()

@@ -185,9 +185,43 @@ def load_experiment(
         document = dict(path) if isinstance(path, Mapping) else parse_yaml(path, str(where))
     else:
         where = Path(path)
+        _not_a_urdf(where)
         document = load_yaml(where)
     experiment = experiment_from_document(document, where, registry, readings_required and readings is None)
     return experiment if readings is None else experiment.with_readings(readings)
+
+
+def _not_a_urdf(path: Path) -> None:
+    """Refuse a URDF given where an experiment is expected, saying what to run on it.
+
+    Raises:
+        ConfigError: ``path`` ends in ``.urdf`` or starts like XML.
+    """
+    try:
+        with open(path, "rb") as file:
+            start = file.read(512).lstrip()
+    except OSError:
+        return  # load_yaml says what is wrong with the path
+    if path.suffix.lower() == ".urdf" or start.startswith(b"<"):
+        raise ConfigError(
+            "this is a URDF (a robot), not an experiment: kincal show FILE describes the machine, kincal calibrate FILE "
+            "MEASUREMENTS.csv calibrates a serial robot; the command takes an experiment YAML (kincal_experiment: 1, docs/experiment-format.md)",
+            str(path),
+        )
+
+
+def _not_a_machine(document: Any, where: str) -> None:
+    """Refuse a machine YAML given where an experiment is expected, saying what to run on it.
+
+    Raises:
+        ConfigError: the document has ``kincal_machine`` and no ``kincal_experiment``.
+    """
+    if isinstance(document, Mapping) and "kincal_machine" in document and "kincal_experiment" not in document:
+        raise ConfigError(
+            "this is a machine file (kincal_machine), not an experiment: kincal show FILE describes it; an experiment names it "
+            "with 'machine:' and adds instruments and set-ups (e.g. machines/tsai_pkm/paper_experiment.yaml, docs/experiment-format.md)",
+            where,
+        )
 
 
 def experiment_from_document(document: Any, path: Path, registry: Registry | None = None, readings_required: bool = True) -> Experiment:
@@ -200,6 +234,7 @@ def experiment_from_document(document: Any, path: Path, registry: Registry | Non
     """
     registry = registry or default_registry()
     where = str(path)
+    _not_a_machine(document, where)
     top = BlockReader(document, where, TOP_KEYS)
     top.version("kincal_experiment")
     machine_value = top.name("machine")
