@@ -62,6 +62,45 @@ def test_every_command_is_listed_with_the_help_its_module_gives(capsys):
         assert f"    {name} " in out
 
 
+def test_every_command_has_a_description_and_whole_sentences_of_help():
+    """No command without a description; no option help cut mid-sentence (``--jit``'s ended in "... poses are")."""
+    import argparse
+
+    cut = []
+    for name in cli.COMMANDS:
+        parser = cli.build_parser(name)
+        action = next(a for a in parser._subparsers._group_actions if a.dest == "command")  # noqa: SLF001
+        sub = action.choices[name]
+        assert sub.description and sub.description.endswith((".", ")")) and len(sub.description) > len(cli.COMMANDS[name]), name
+        for option in sub._actions:  # noqa: SLF001
+            text = option.help or ""
+            if text and text != argparse.SUPPRESS and text.rstrip(")").split()[-1] in {"are", "is", "the", "a", "of", "by", "and", "or", "to"}:
+                cut.append(f"{name} {'/'.join(option.option_strings) or option.dest}: {text}")
+    assert not cut, "help cut mid-sentence:\n" + "\n".join(cut)
+
+
+@pytest.mark.parametrize(("command", "wanted", "unwanted"), [
+    ("identify", "write results.json and report.html into this folder (an empty one, or kincal's)", "simulated"),
+    ("run", "and for a simulated experiment its readings as measurements/<instrument>_<setup>.csv", None),
+])
+def test_out_help_says_what_each_command_writes(capsys, command, wanted, unwanted):
+    parser = cli.build_parser(command)
+    sub = next(a for a in parser._subparsers._group_actions if a.dest == "command").choices[command]  # noqa: SLF001
+    text = next(a.help for a in sub._actions if "--out" in a.option_strings)  # noqa: SLF001
+    assert wanted in text and (unwanted is None or unwanted not in text), text
+
+
+def test_seed_says_what_it_seeds():
+    helps = {}
+    for command in ("run", "calibrate", "montecarlo", "compensate", "predict"):
+        parser = cli.build_parser(command)
+        sub = next(a for a in parser._subparsers._group_actions if a.dest == "command").choices[command]  # noqa: SLF001
+        helps[command] = next(a.help for a in sub._actions if "--seed" in a.option_strings)  # noqa: SLF001
+    assert helps["run"] == helps["compensate"] == helps["predict"] == "simulated experiments: override the seed of the simulated noise (simulation.seed)"
+    assert helps["calibrate"].startswith("an alias of --fold-seed: the shuffle of the cross-validation folds")
+    assert helps["montecarlo"].startswith("root seed of the simulated noise and set-up errors of every run")
+
+
 def test_a_command_help_shows_its_full_options(capsys):
     with pytest.raises(SystemExit) as stop:
         cli.main(["calibrate", "--help"])

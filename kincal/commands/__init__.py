@@ -11,6 +11,10 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from kincal.plugin.manager import Registry
 
+JIT_HELP = ("compile the kinematics to C with the system compiler (cached on disk) whatever the batch size; "
+            "without it, only batches of 2,000 poses or more are compiled")
+"""The help of ``--jit``, the same in every command that has it."""
+
 
 def registry_from(args: argparse.Namespace) -> Registry:
     """The plugin registry for a command, honouring ``--plugins-dir`` and ``--no-entry-points``."""

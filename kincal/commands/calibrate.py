@@ -56,7 +56,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--validate", type=Path, metavar="HELD_OUT.csv", help="held-out postures: residual before and after calibration")
     parser.add_argument("--max-readings", type=int, metavar="N",
                         help=f"allow up to N readings, 3 per position posture (default {MAX_READINGS:,}; docs/limits.md)")
-    parser.add_argument("--seed", type=int, help="the same as --fold-seed")
+    parser.add_argument("--seed", type=int, help="an alias of --fold-seed: the shuffle of the cross-validation folds (calibrate simulates nothing)")
     add_fitting_arguments(parser)
     parser.set_defaults(func=run)
 

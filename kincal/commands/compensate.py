@@ -15,7 +15,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from kincal.commands import registry_from
+from kincal.commands import JIT_HELP, registry_from
 from kincal.commands.fitting import add_fitting_arguments
 from kincal.commands.run import add_simulation_arguments, apply_overrides, measurement_file
 from kincal.compensation.calibrated_machine import calibrated_machine_outputs
@@ -67,7 +67,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="also write results.json and report.html of the identification and the compensation into DIR "
                         "(simulated experiments: every strategy's residual on the true machine, with a radial-error plot per circle)")
     parser.add_argument("--jit", action="store_true", default=None,
-                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+                        help=JIT_HELP)
     add_simulation_arguments(parser)
     add_fitting_arguments(parser)
     parser.set_defaults(func=run)

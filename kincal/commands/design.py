@@ -19,7 +19,8 @@ from kincal.model.kinematics import Kinematics
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("design", help="choose the candidate set-ups of the experiment's design block that pin the error sources best")
+    parser = subparsers.add_parser("design", help="choose the candidate set-ups of the experiment's design block that pin the error sources best",
+        description="Choose, within the design block's budget, the candidate set-ups that pin the error sources best (D, A or worst-case criterion), and write the designed experiment with its plan against yours (docs/planning.md).")
     parser.add_argument("experiment", type=Path, help="the experiment YAML file with a design block")
     add_planning_arguments(parser)
     parser.set_defaults(func=run)

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from kincal.commands import JIT_HELP
 from kincal.commands.show import open_machine
 from kincal.errors import ConfigError, UnknownNameError
 from kincal.files.units import parse_quantity
@@ -19,7 +20,8 @@ ROUNDING = 1e-12
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("eij", help="the 6 x n extended inverse Jacobian at one tool pose or joint configuration")
+    parser = subparsers.add_parser("eij", help="the 6 x n extended inverse Jacobian at one tool pose or joint configuration",
+        description="Print the 6 x n extended inverse Jacobian (tool twist per unit error, m and rad) at one tool pose (--pose) or joint configuration (--q); --json writes it with the configuration.")
     parser.add_argument("machine", help="a bundled machine name, or a machine YAML / URDF file")
     where = parser.add_mutually_exclusive_group(required=True)
     where.add_argument("--pose", nargs="+", type=float, metavar="V",
@@ -31,7 +33,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--tool", help="tool link, for a bare URDF")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--jit", action="store_true", default=None,
-                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+                        help=JIT_HELP)
     parser.set_defaults(func=run)
 
 

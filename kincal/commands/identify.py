@@ -19,8 +19,9 @@ from kincal.model.kinematics import Kinematics
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("identify", help="identify from measured files (the experiment's simulation block is ignored)")
-    add_common_arguments(parser)
+    parser = subparsers.add_parser("identify", help="identify from measured files (the experiment's simulation block is ignored)",
+        description="Identify the error sources from measured files: --measurements DIR with one <instrument>_<setup>.csv per set-up (e.g. bb_A.csv), or the files the experiment names; the simulation block is ignored. The same fit, flags and outputs as kincal run.")
+    add_common_arguments(parser, simulates=False)
     parser.add_argument("--measurements", type=Path, metavar="DIR",
                         help="folder with one <instrument>_<setup>.csv per set-up (default: the files the experiment names)")
     parser.set_defaults(func=run)

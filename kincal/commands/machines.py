@@ -9,7 +9,8 @@ from kincal.model.catalog import machine_files
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("machines", help="list the bundled machines")
+    parser = subparsers.add_parser("machines", help="list the bundled machines",
+        description="List the bundled machines and the machine folders plugins provide, each with its file: the names show, eij, tolerance and an experiment's machine: key accept.")
     parser.set_defaults(func=run)
 
 

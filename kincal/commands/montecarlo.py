@@ -27,10 +27,11 @@ INTERRUPTED = 130
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("montecarlo", help="repeat simulate-identify: the spread of every ES against its reported sigma")
+    parser = subparsers.add_parser("montecarlo", help="repeat simulate-identify: the spread of every ES against its reported sigma",
+        description="Simulate and identify the experiment many times (the true machine, noise, set-up errors): each error source's spread against the sigma one identification reports, the coverage of its 1- and 2-sigma intervals, and the residual each compensation strategy leaves (docs/montecarlo.md).")
     parser.add_argument("experiment", type=Path, help="the experiment YAML file")
     parser.add_argument("--runs", type=int, required=True, help="the number of runs (at least 1)")
-    parser.add_argument("--seed", type=int, default=0, help="root seed; run r uses SeedSequence(seed, spawn_key=(r,)) (default 0)")
+    parser.add_argument("--seed", type=int, default=0, help="root seed of the simulated noise and set-up errors of every run: run r uses SeedSequence(seed, spawn_key=(r,)) (default 0)")
     parser.add_argument("--noise", default="datasheet", help="datasheet (default) or a factor of the instruments' datasheet noise")
     parser.add_argument("--draw-errors", action="store_true", help="draw the machine's ES uniformly within their tolerances every run")
     parser.add_argument("--no-setup-errors", action="store_true",

@@ -13,7 +13,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from kincal.commands import registry_from
+from kincal.commands import JIT_HELP, registry_from
 from kincal.errors import ConfigError
 from kincal.files.output_files import Output, write_all
 from kincal.identification.experiment import Experiment, load_experiment
@@ -23,7 +23,8 @@ from kincal.report.results import RESULTS_MARKER, results_text
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("plan", help="predict, before measuring, the sigma of every error source the set-ups identify")
+    parser = subparsers.add_parser("plan", help="predict, before measuring, the sigma of every error source the set-ups identify",
+        description="Before measuring: from the experiment's set-ups at the nominal machine and the instruments' datasheet noise (no readings), say which error sources they will identify, which stay unobservable or correlated, and each kept one's predicted sigma (docs/planning.md).")
     parser.add_argument("experiment", type=Path, help="the experiment YAML file (its set-ups; no readings needed)")
     add_planning_arguments(parser)
     parser.add_argument("--eij", choices=("exact", "grid"), help="override how the EIJ is obtained")
@@ -34,7 +35,7 @@ def add_planning_arguments(parser: argparse.ArgumentParser) -> None:
     """``--out`` and ``--jit``, shared by ``plan`` and ``design``."""
     parser.add_argument("--out", type=Path, help="write results.json and report.html into this folder")
     parser.add_argument("--jit", action="store_true", default=None,
-                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+                        help=JIT_HELP)
 
 
 def with_eij(experiment: Experiment, choice: str | None) -> Experiment:

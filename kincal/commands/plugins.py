@@ -8,7 +8,8 @@ from kincal.plugin.manager import build_plugin_manager, describe_plugins, load_r
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("plugins", help="list plugins, their instruments and error-function bases")
+    parser = subparsers.add_parser("plugins", help="list plugins, their instruments and error-function bases",
+        description="List every loaded plugin (built-in, installed entry points, --plugins-dir files), where it was loaded from and the instruments, error-function bases and machine folders it provides.")
     parser.set_defaults(func=run)
 
 

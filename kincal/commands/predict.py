@@ -17,7 +17,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from kincal.commands import registry_from
+from kincal.commands import JIT_HELP, registry_from
 from kincal.commands.fitting import add_fitting_arguments
 from kincal.commands.run import add_simulation_arguments, apply_overrides
 from kincal.compensation.trajectory_files import read_trajectory
@@ -47,7 +47,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, metavar="PREDICTED.csv", help="also write the predictions: " + ", ".join(PREDICTION_COLUMNS))
     parser.add_argument("--setup", metavar="INSTRUMENT/SETUP", help="the set-up whose instrument reads (default: the first given by postures)")
     parser.add_argument("--jit", action="store_true", default=None,
-                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+                        help=JIT_HELP)
     add_simulation_arguments(parser)
     add_fitting_arguments(parser)
     parser.set_defaults(func=run)

@@ -11,7 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from kincal.commands import registry_from
+from kincal.commands import JIT_HELP, registry_from
 from kincal.commands.fitting import add_fitting_arguments, with_fitting
 from kincal.errors import ConfigError
 from kincal.files.measurement_csv import MARKER as MEASUREMENT_MARKER
@@ -24,7 +24,8 @@ from kincal.report.results import RESULTS_MARKER, SCHEMA, format_table, results_
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("run", help="run an experiment: simulate or read measurements, identify, report")
+    parser = subparsers.add_parser("run", help="run an experiment: simulate or read measurements, identify, report",
+        description="Run an experiment: simulate its readings (simulation block) or read its measurement files, identify the error sources, print the identified values as the paper's Table 3 and, with --out, write results.json and report.html (docs/experiment-format.md).")
     add_common_arguments(parser)
     add_simulation_arguments(parser)
     parser.set_defaults(func=run)
@@ -36,16 +37,17 @@ def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, help="simulated experiments: override the seed of the simulated noise (simulation.seed)")
 
 
-def add_common_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments shared by ``run`` and ``identify``."""
+def add_common_arguments(parser: argparse.ArgumentParser, simulates: bool = True) -> None:
+    """Arguments shared by ``run`` and ``identify`` (``simulates``: whether the command may simulate readings, as ``run`` does)."""
     parser.add_argument("experiment", type=Path, help="the experiment YAML file")
-    parser.add_argument("--out", type=Path, help="write results.json, report.html (and simulated measurement files) into this folder")
+    parser.add_argument("--out", type=Path, help="write results.json and report.html into this folder (an empty one, or kincal's)"
+                        + (", and for a simulated experiment its readings as measurements/<instrument>_<setup>.csv" if simulates else ""))
     parser.add_argument("--validate", type=Path, metavar="HELD_OUT_DIR",
                         help="held-out readings of the same set-ups, one <instrument>_<setup>.csv each: residual before and after calibration")
     parser.add_argument("--eij", choices=("exact", "grid"), help="override how the EIJ is obtained")
     parser.add_argument("--timings", action="store_true", help="print how the wall time splits")
     parser.add_argument("--jit", action="store_true", default=None,
-                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+                        help=JIT_HELP)
     parser.add_argument("--max-readings", type=int, metavar="N", help=f"allow up to N readings (default {MAX_READINGS:,}; docs/limits.md)")
     parser.add_argument("--max-grid-nodes", type=int, metavar="N", help=f"allow an EIJ grid of up to N nodes (default {MAX_GRID_NODES:,})")
     add_fitting_arguments(parser)

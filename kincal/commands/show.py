@@ -13,7 +13,8 @@ from kincal.report.units import parameter_display
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("show", help="describe a machine: joints, loops, mobility, error sources")
+    parser = subparsers.add_parser("show", help="describe a machine: joints, loops, mobility, error sources",
+        description="Describe a machine (a bundled name, a machine YAML or a bare URDF): its task, joints, loop closures and mobility, and every error source with its tolerance and its largest effect on the tool at that tolerance (µm, µrad).")
     parser.add_argument("machine", help="a bundled machine name, or a machine YAML / URDF file")
     parser.add_argument("--tool", help="tool link, for a bare URDF")
     parser.set_defaults(func=run)
