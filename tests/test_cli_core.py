@@ -164,3 +164,34 @@ def test_an_experiment_command_on_a_machine_file_says_what_the_file_is(capsys, t
     assert_user_error(*run(capsys, command, str(MACHINES / "arm6r" / "arm6r.urdf"), *extra),
                       r"arm6r\.urdf: this is a URDF \(a robot\), not an experiment: kincal show FILE describes the machine, "
                       r"kincal calibrate FILE MEASUREMENTS\.csv calibrates a serial robot; the command takes an experiment YAML")
+
+
+def test_eij_columns_stay_in_line_for_long_names():
+    from kincal.commands.eij import eij_table
+    from kincal.model.parameters import Parameter
+
+    parameters = [Parameter("a", 1, "length", 1e-4), Parameter("gripper_left_fingertip_joint_rz_very_long", 2, "angle", 1e-3)]
+    lines = eij_table(parameters, np.array([[1.0, -0.25]] * 6), ("dx", "dy", "dz", "drx", "dry", "drz")).splitlines()
+    assert len({len(line) for line in lines}) == 1, lines  # every row as wide as the header
+    assert [line.index("dx") + 2 for line in lines[:1]] == [len(lines[1]) - 55]  # the first value column ends under "dx"
+    assert lines[2].split()[1:3] == ["gripper_left_fingertip_joint_rz_very_long", "rad"]
+
+
+def test_run_prints_the_parameter_rule_once_and_the_select_cv_choice(capsys):
+    paper = str(MACHINES / "tsai_pkm" / "paper_experiment.yaml")
+    status, out, err = run(capsys, "run", paper)
+    assert status == 0, err
+    assert "\nparameters: full geometry (153 readings for the 19 parameters of the full geometry, at least 5 each)\n" in out
+    assert out.count("full geometry") == 2
+    status, out, err = run(capsys, "run", paper, "--parameters", "full", "--select", "cv")
+    assert status == 0, err
+    assert re.search(r"^select: cv chose the pruning tolerance 0\.15 \(cross-validated weighted RMS, 1 = the noise, of each tried: "
+                     r"0\.001 [\d.e+-]+, 0\.01 .*, 0\.15 [\d.e+-]+\)$", out, re.M), out
+
+
+def test_residuals_read_in_mm_when_they_are_millimetres():
+    from kincal.report.units import residual_display
+
+    assert residual_display([3.368e-3, 2.4e-3]) == (1e3, "mm")  # TIAGo under motion capture: calibrate's unit too
+    assert residual_display([14.25e-6, 3e-16]) == (1e6, "µm")  # the paper's ball bar
+    assert residual_display([float("nan"), None, 5e-4]) == (1e6, "µm")

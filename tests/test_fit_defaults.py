@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -72,7 +73,8 @@ def tiago_default():
 @needs_tiago
 def test_the_default_predicts_left_out_postures_no_worse_than_the_best_of_three(tiago_default):
     result = tiago_default
-    assert result.choice is not None and "fewer than 5 each" in result.choice.rule
+    assert result.choice is not None and re.fullmatch(r"\d+ readings for the \d+ parameters of the full geometry, fewer than 5 each: "
+                                                      r"chosen by 5-fold cross-validation", result.choice.rule), result.choice.rule
     assert result.options.parameters == "full" and result.options.prior == "tolerance"  # the 5-fold choice: the tolerance prior
     candidates = {**standard_candidates(result.options), "default": ("the default's choice", result.options)}
     cv = cross_validation(result.model, result.observed, result.sigma, result.matrix, result.nominal, candidates, 37)
@@ -169,7 +171,7 @@ def test_with_plenty_of_postures_the_default_is_the_plain_full_fit(arm, tmp_path
     default = calibrated(tmp_path, machine, train, held=held, name="default")
     plain = calibrated(tmp_path, machine, train, dataclasses.replace(TRACKER, fit=dataclasses.replace(TRACKER.fit, parameters="full")),
                        held=held, name="plain")
-    assert "at least 5 each" in default.identification.choice.rule
+    assert default.identification.choice.rule == "600 readings for the 27 parameters of the full geometry, at least 5 each"
     assert default.identification.validation.after["rms"] == pytest.approx(plain.identification.validation.after["rms"], rel=0.01)
     # the predicted sigma of the held-out readings is honest: model error² + noise² is what the held-out residual shows
     validation = default.identification.validation

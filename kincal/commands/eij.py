@@ -90,7 +90,17 @@ def run(args: argparse.Namespace) -> int:
           f"(|values| < {ROUNDING:g} shown as 0)")
     if args.q is None and not machine.loops:
         print(f"  configuration (rad, m): {' '.join(f'{name}={value:.6g}' for name, value in zip(machine.moving_joints, q[0]))}")
-    print(f"  {'#':>3}  {'error source':<24} {'unit':<4}" + "".join(f"{r:>11}" for r in rows))
-    for column, parameter in enumerate(machine.parameters):
-        print(f"  {parameter.index:>3}  {parameter.name:<24} {parameter.unit:<4}" + "".join(f"{v if abs(v) >= ROUNDING else 0.0:>11.4g}" for v in eij[:, column]))
+    print(eij_table(machine.parameters, eij, rows))
     return 0
+
+
+def eij_table(parameters: list, eij: np.ndarray, rows: tuple[str, ...]) -> str:
+    """The terminal table: index, name, unit, then one column per tool twist component; the name
+    and unit columns as wide as their longest entry, so that every column stays in line."""
+    name_width = max([len("error source"), *(len(p.name) for p in parameters)])
+    unit_width = max([len("unit"), *(len(p.unit) for p in parameters)])
+    lines = [f"  {'#':>3}  {'error source':<{name_width}} {'unit':<{unit_width}}" + "".join(f"{r:>11}" for r in rows)]
+    for column, parameter in enumerate(parameters):
+        values = "".join(f"{v if abs(v) >= ROUNDING else 0.0:>11.4g}" for v in eij[:, column])
+        lines.append(f"  {parameter.index:>3}  {parameter.name:<{name_width}} {parameter.unit:<{unit_width}}" + values)
+    return "\n".join(lines)

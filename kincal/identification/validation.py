@@ -308,9 +308,9 @@ def choose_parameters(
     full_options = replace(options, parameters="full")
     full = fit(model, observed, sigma, full_options, matrix=matrix, nominal=nominal, hints=hints, choose_tolerance=select_tolerance)
     kept = len(full.kept)
-    rule = f"{len(observed)} readings for {kept} parameters of the full geometry"
+    rule = f"{len(observed)} readings for the {kept} parameters of the full geometry"
     if len(observed) >= AUTO_READINGS_PER_PARAMETER * kept:
-        return full_options, ModelChoice(f"{rule} (at least {AUTO_READINGS_PER_PARAMETER} each): full geometry", PARAMETER_SET_LABELS["full"]), full
+        return full_options, ModelChoice(f"{rule}, at least {AUTO_READINGS_PER_PARAMETER} each", PARAMETER_SET_LABELS["full"]), full
     exclude = None if options.loss == "linear" or full.inliers.all() else ~full.inliers
     folds = min(AUTO_FOLDS, model.sample_count - (0 if exclude is None else int(exclude.sum())))
     candidates = auto_candidates(options)
@@ -321,6 +321,6 @@ def choose_parameters(
     label, chosen = candidates[best]
     return (
         chosen,
-        ModelChoice(f"{rule} (fewer than {AUTO_READINGS_PER_PARAMETER} each): chosen by {folds}-fold cross-validation", label, cv),
+        ModelChoice(f"{rule}, fewer than {AUTO_READINGS_PER_PARAMETER} each: chosen by {folds}-fold cross-validation", label, cv),
         full if best == "full" else None,
     )

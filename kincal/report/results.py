@@ -22,7 +22,7 @@ from kincal.identification.validation import CrossValidation, Evaluation, ModelC
 from kincal.report.diagnostics import setup_diagnostics, singular_values
 from kincal.report.provenance import provenance
 from kincal.model.parameters import Parameter
-from kincal.report.units import parameter_display
+from kincal.report.units import parameter_display, residual_display
 
 SCHEMA = "kincal-results"
 SCHEMA_VERSION = 2
@@ -290,8 +290,13 @@ def format_table(result: Identification) -> str:
             largest_other = max(largest_other, abs(result.final.values[position] * scale))
     if has_truth:
         lines.append(f"  max |identified| of the other kept ES: {largest_other:.3g} (in their units)")
+    if result.selection is not None:
+        tried = ", ".join(f"{tolerance:g} {score:.4g}" for tolerance, score in result.selection.items())
+        lines.append(f"select: cv chose the pruning tolerance {result.options.correlation_tolerance:g} "
+                     f"(cross-validated weighted RMS, 1 = the noise, of each tried: {tried})")
     lines.append("")
-    lines.append(f"residual RMS {result.final.residual_rms * 1e6:.4g} µm (linear LS {result.linear.residual_rms * 1e6:.4g} µm); "
+    scale, unit = residual_display([result.final.residual_rms, result.training.before["rms"]])
+    lines.append(f"residual RMS {result.final.residual_rms * scale:.4g} {unit} (linear LS {result.linear.residual_rms * scale:.4g} {unit}); "
                  f"condition number {result.condition_number:.4g}; "
                  + " ".join(f"{k}={v:.3g}" for k, v in result.observability.items()))
     lines += residual_lines(result)
@@ -308,18 +313,21 @@ def kept_outliers_line(result: Identification) -> str | None:
 
 
 def residual_lines(result: Identification) -> list[str]:
-    """Per sample, RMS and max before (registration only) and after calibration: training, held-out, cross-validation (µm)."""
+    """Per sample, RMS and max before (registration only) and after calibration: training, held-out, cross-validation
+    (µm, or mm when the registration-only residual is 1 mm or more: :func:`kincal.report.units.residual_display`)."""
+    scale, unit = residual_display([result.training.before["rms"], result.training.after["max"]])
+
     def stats(name: str, evaluation: Evaluation) -> str:
         b, a = evaluation.before, evaluation.after
-        return (f"{name} ({a['count']} samples), RMS per sample (µm): before {b['rms'] * 1e6:.4g} (registration only), "
-                f"after {a['rms'] * 1e6:.4g}; max after {a['max'] * 1e6:.4g}")
+        return (f"{name} ({a['count']} samples), RMS per sample ({unit}): before {b['rms'] * scale:.4g} (registration only), "
+                f"after {a['rms'] * scale:.4g}; max after {a['max'] * scale:.4g}")
 
     lines = []
     if result.choice is not None:
         lines.append(f"parameters: {result.choice.chosen} ({result.choice.rule})")
         if result.choice.cross_validation is not None:
-            lines.append("  held-out RMS per sample (µm): "
-                         + ", ".join(f"{e['label']} {e['rms'] * 1e6:.4g}" for e in result.choice.cross_validation.results.values()))
+            lines.append(f"  held-out RMS per sample ({unit}): "
+                         + ", ".join(f"{e['label']} {e['rms'] * scale:.4g}" for e in result.choice.cross_validation.results.values()))
     lines.append(stats("training", result.training))
     if (kept := kept_outliers_line(result)) is not None:
         lines.append(kept)
@@ -330,8 +338,8 @@ def residual_lines(result: Identification) -> list[str]:
         lines.append(stats(f"held-out {result.validation_source}", result.validation))
     if result.cross_validation is not None:
         cv = result.cross_validation
-        lines.append(f"cross-validation ({cv.folds}-fold, seed {cv.seed}), held-out RMS (µm): "
-                     + ", ".join(f"{r['label']} {r['rms'] * 1e6:.4g}" for r in cv.results.values()))
+        lines.append(f"cross-validation ({cv.folds}-fold, seed {cv.seed}), held-out RMS ({unit}): "
+                     + ", ".join(f"{r['label']} {r['rms'] * scale:.4g}" for r in cv.results.values()))
     return lines
 
 

@@ -41,6 +41,13 @@ def unit_display(unit: str) -> tuple[float, str]:
     return scale / per_scale**power, f"{label}/{per_label}{SUPERSCRIPTS.get(power, f'^{power}')}"
 
 
+def residual_display(values: list[float]) -> tuple[float, str]:
+    """The scale and label of a block of residuals (m): mm when the largest is 1 mm or more (a robot
+    under motion capture), else µm (a machine tool, a ball bar), so one block reads in one unit."""
+    finite = [abs(v) for v in values if v is not None and math.isfinite(v)]
+    return (1e3, "mm") if finite and max(finite) >= 1e-3 else (1e6, "µm")
+
+
 def parameter_display(parameter: Parameter) -> tuple[float, str]:
     """:func:`unit_display` of the parameter's SI unit (:attr:`Parameter.unit`)."""
     return unit_display(parameter.unit)
