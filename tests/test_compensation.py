@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import json
 import re
 from pathlib import Path
 
@@ -721,3 +722,20 @@ def test_cli_takes_the_fitting_flags_of_run(tmp_path, capsys, run_cli):
 
     none, full = rows(nominal), rows(tmp_path / "full.csv")  # sample, x, y, z, left_q, right_q, back_q, d_x, d_y, d_z
     assert np.abs(full[:, 4:7] - none[:, 4:7]).max() == pytest.approx(4.83e-6, rel=0.01)  # the identified errors move the commands
+
+
+def test_cli_timings_cover_every_phase(tmp_path, capsys, run_cli):
+    """compensate's timings table showed 1.97 s of a 23 s command (the identification's phases only)."""
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text("x,y,z\n0,0,-0.9\n", encoding="utf-8")
+    argv = ["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(tmp_path / "c.csv"), "--report", str(tmp_path / "r"), "--timings"]
+    assert run_cli(argv) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    match = re.fullmatch(r"timings \(s\): load ([\d.]+), graph ([\d.]+), measurements ([\d.]+), eij ([\d.]+), solve ([\d.]+), "
+                         r"compensation ([\d.]+), residual_error ([\d.]+), outputs ([\d.]+), report ([\d.]+), write ([\d.]+); total ([\d.]+)", last)
+    assert match, last
+    *phases, total = (float(v) for v in match.groups())
+    assert sum(phases) <= total + 0.01  # parts of the total
+    table = json.loads((tmp_path / "r" / "results.json").read_text())["timings"]
+    assert list(table) == ["load", "graph", "measurements", "eij", "solve", "compensation", "residual_error", "outputs"]
+    assert "drawing this report's figures and writing the files come after it" in (tmp_path / "r" / "report.html").read_text()

@@ -318,3 +318,19 @@ def test_an_unreachable_scheduler_is_a_one_line_error_naming_the_option(capsys, 
                         r"address a running scheduler prints \(tcp://HOST:PORT\), or leave the option out to run on local processes\n", err), err
     with pytest.raises(ConfigError, match=r"--runs must be a whole number of at least 1, got 0"):
         MonteCarloOptions(0)
+
+
+def test_the_command_times_every_phase_the_compensation_runs_included(tmp_path, capsys):
+    """The default command spent 49 of its 58.6 s comparing strategies, in no timing: now each phase, and their total."""
+    status = main(["montecarlo", str(PAPER), "--runs", "30", "--compensation-runs", "2", "--workers", "1", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert status == 0
+    last = out.strip().splitlines()[-1]
+    match = re.fullmatch(r"timings \(s\): load ([\d.e-]+), setup ([\d.e-]+), runs ([\d.e-]+), compensation ([\d.e-]+), write ([\d.e-]+); "
+                         r"total ([\d.e-]+)", last)
+    assert match, last
+    phases = [float(v) for v in match.groups()]
+    assert sum(phases[:-1]) <= phases[-1] * 1.01  # the phases are parts of the total (3 significant digits each)
+    assert re.search(r"30 runs in .* s \(.*\); set-up .* s; residual after compensation .* s \(2 runs, each a full comparison of the strategies\)", out)
+    document = json.loads((tmp_path / "results.json").read_text())
+    assert list(document["timings"]) == ["load", "setup", "runs", "compensation"]  # write: after results.json was written

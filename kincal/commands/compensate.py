@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
 from pathlib import Path
 
 from kincal.commands import JIT_HELP, registry_from
@@ -68,12 +69,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "(simulated experiments: every strategy's residual on the true machine, with a radial-error plot per circle)")
     parser.add_argument("--jit", action="store_true", default=None,
                         help=JIT_HELP)
+    parser.add_argument("--timings", action="store_true",
+                        help="print the seconds of every phase: identification, compensation, residual error, outputs, report and write; total")
     add_simulation_arguments(parser)
     add_fitting_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    started = time.perf_counter()
     experiment = apply_overrides(load_experiment(args.experiment, registry_from(args)), args)
     if args.cross_validate is None and not args.report:  # a report nothing here shows (an experiment.yaml of kincal 0.1 may ask for it)
         experiment = dataclasses.replace(experiment, cross_validate=None)
@@ -99,9 +103,11 @@ def run(args: argparse.Namespace) -> int:
         if path is not None:
             check_writable(path, marker, error=CompensationError)
 
+    loaded = time.perf_counter()
     identification = identify(experiment, files, Kinematics(machine, jit=args.jit))
     if args.strict:
         check_strictly(identification)
+    lap = time.perf_counter()
     compensation = compensate(identification, args.strategy, args.extra)
     nc = NcModel(identification.kinematics, compensation)
     try:
@@ -110,6 +116,9 @@ def run(args: argparse.Namespace) -> int:
     except PoseError as error:
         raise type(error)(error.message, error.pose, error.sample, trajectory.where(error.sample)) from error
     commands = configurations[:, identification.kinematics.actuated_index]
+    # every phase of the command in the report's timings, not only the identification's
+    timings = {"load": loaded - started, **identification.timings}
+    timings["compensation"], lap = time.perf_counter() - lap, time.perf_counter()
 
     outputs = []
     nc_name = args.nc_parameters.name if args.nc_parameters else ""
@@ -125,6 +134,7 @@ def run(args: argparse.Namespace) -> int:
     results = None
     if args.residuals or args.plot or (args.report and experiment.simulated):
         results = compare_strategies(identification, extra=args.extra, targets=targets)
+        timings["residual_error"], lap = time.perf_counter() - lap, time.perf_counter()
     if args.plot:
         from kincal.report.plots import curves_for, radial_error_figure
 
@@ -138,10 +148,15 @@ def run(args: argparse.Namespace) -> int:
     if args.calibrated_machine:
         outputs += calibrated_machine_outputs(args.calibrated_machine, machine, identification.values(), note=f"identified from {args.experiment}")
         folders = (args.calibrated_machine,)
+    timings["outputs"], lap = time.perf_counter() - lap, time.perf_counter()  # the commands, table, plot and machine files computed
     if args.report:
+        identification.timings = timings
         outputs += report_outputs(args.report, identification, compensation, results)
         folders += (args.report,)
+        timings = {**timings, "report": time.perf_counter() - lap}
+        lap = time.perf_counter()
     write_all(outputs, folders, error=CompensationError)
+    timings["write"] = time.perf_counter() - lap
 
     print(f"strategy  {compensation.label}: {len(commands)} poses -> {args.out}")
     for i, p in enumerate(machine.parameters):
@@ -153,6 +168,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote     {path}")
     if results is not None and args.residuals:
         print_residuals(results)
+    if args.timings:
+        print("timings (s): " + ", ".join(f"{phase} {seconds:.3f}" for phase, seconds in timings.items())
+              + f"; total {time.perf_counter() - started:.3f}")
     return 0
 
 

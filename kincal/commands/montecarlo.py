@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -77,7 +78,9 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--compensation-runs must be 0 or more, got {compensation_runs}")
     if args.out is not None:
         check_targets(args.out)
+    started = time.perf_counter()
     experiment = load_experiment(args.experiment, registry_from(args))
+    loaded = time.perf_counter()
     executor = executor_for(args.workers, args.scheduler)
     print(f"kincal: montecarlo: {options.runs} runs on {executor.workers} worker{'s' if executor.workers != 1 else ''} ({executor.kind})",
           file=sys.stderr, flush=True)
@@ -87,16 +90,29 @@ def run(args: argparse.Namespace) -> int:
                             draw_errors=options.draw_errors, nonlinear=options.nonlinear, progress=bar.update)
     finally:
         executor.close()
-    spread = residual_spread(mc, compensation_runs) if compensation_runs and not mc.interrupted else None
+    mc.timings = {"load": loaded - started, **mc.timings}
+    spread = None
+    if compensation_runs and not mc.interrupted:
+        before = time.perf_counter()
+        spread = residual_spread(mc, compensation_runs)
+        mc.timings["compensation"] = time.perf_counter() - before
     print(format_montecarlo(mc, spread))
     for warning in mc.warnings:
         print(f"kincal: warning: {warning}", file=sys.stderr)
     if args.out is not None:
+        before = time.perf_counter()
         write_outputs(args.out, mc, spread)
+        mc.timings["write"] = time.perf_counter() - before
+    print(timings_line(mc.timings, time.perf_counter() - started))
     if mc.interrupted:
         print(f"kincal: interrupted: {len(mc.runs)} of {options.runs} runs finished and are reported", file=sys.stderr)
         return INTERRUPTED
     return 0
+
+
+def timings_line(timings: dict[str, float], total: float) -> str:
+    """Every phase of the command and its wall time: ``timings (s): load 0.4, setup 0.3, runs 5.9, compensation 49; total 58.6``."""
+    return "timings (s): " + ", ".join(f"{phase} {seconds:.3g}" for phase, seconds in timings.items()) + f"; total {total:.3g}"
 
 
 def progress_bar(total: int) -> tqdm:

@@ -154,5 +154,7 @@ def format_montecarlo(mc: MonteCarlo, spread: ResidualSpread | None = None) -> s
                              f"max {largest['median'] * 1e6:8.3f} / {largest['p95'] * 1e6:8.3f} / {largest['max'] * 1e6:8.3f}")
     lines.append("")
     lines.append(f"{len(mc.runs)} runs in {mc.timings['runs']:.3g} s ({mc.runs_per_second:.4g} runs/s on {mc.workers} "
-                 f"{'worker' if mc.workers == 1 else 'workers'}, {mc.executor}); set-up {mc.timings['setup']:.3g} s")
+                 f"{'worker' if mc.workers == 1 else 'workers'}, {mc.executor}); set-up {mc.timings['setup']:.3g} s"
+                 + (f"; residual after compensation {mc.timings['compensation']:.3g} s ({len(spread.runs)} runs, each a full comparison "
+                    "of the strategies)" if spread is not None and "compensation" in mc.timings else ""))
     return "\n".join(lines)
