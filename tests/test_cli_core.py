@@ -195,3 +195,18 @@ def test_residuals_read_in_mm_when_they_are_millimetres():
     assert residual_display([3.368e-3, 2.4e-3]) == (1e3, "mm")  # TIAGo under motion capture: calibrate's unit too
     assert residual_display([14.25e-6, 3e-16]) == (1e6, "µm")  # the paper's ball bar
     assert residual_display([float("nan"), None, 5e-4]) == (1e6, "µm")
+
+
+def test_identify_without_measurements_says_where_they_go(capsys, tmp_path):
+    paper = str(MACHINES / "tsai_pkm" / "paper_experiment.yaml")
+    assert_user_error(*run(capsys, "identify", paper),
+                      r"paper_experiment\.yaml: set-up 'bb/A' has no measurement file: give --measurements DIR, a folder with one "
+                      r"<instrument>_<setup>\.csv per set-up \(here bb_A\.csv, bb_B\.csv, bb_C\.csv\), or simulate them with kincal run .*"
+                      r"paper_experiment\.yaml \(--out DIR writes DIR/measurements/ so\)$")
+    assert run(capsys, "run", paper, "--out", str(tmp_path / "sim"))[0] == 0
+    (tmp_path / "sim" / "measurements" / "bb_B.csv").unlink()
+    assert_user_error(*run(capsys, "identify", paper, "--measurements", str(tmp_path / "sim" / "measurements")),
+                      r"measurements: no file bb_B\.csv for set-up 'bb/B'; --measurements DIR holds one <instrument>_<setup>\.csv per set-up "
+                      r"\(bb_A\.csv, bb_B\.csv, bb_C\.csv\); found: bb_A\.csv, bb_C\.csv$")
+    assert_user_error(*run(capsys, "identify", paper, "--measurements", str(tmp_path / "none")),
+                      r"none: --measurements takes a folder of <instrument>_<setup>\.csv files, one per set-up$")
