@@ -348,3 +348,66 @@ def test_compensate_report_on_measured_files_says_the_residual_needs_the_true_ma
     assert page.row("compensation", "33")[1:3] == ["back_torsion", "0.05"]
     inputs = {item["role"]: Path(item["path"]) for item in written["provenance"]["inputs"]}
     assert inputs["measurements bb/C"] == out / "measurements" / "bb_C.csv"
+
+
+def test_the_radial_plot_states_its_iso_figures_and_both_runs_are_told_apart(both_ways):
+    from kincal.report.circle_figures import RUN_MARKERS, iso_text
+
+    documents, _, folder = both_ways
+    setup = documents["run"]["setups"][0]
+    iso = setup["iso230_4"]
+    text = iso_text(iso, ["+X", "+Y"], 1e6, "µm")
+    x, y = (round(v * 1e6, 1) + 0.0 for v in iso["centre_offset"])
+    assert text == (f"ISO 230-4: G {iso['circular_deviation'] * 1e6:.3g} µm · centre offset +X {x:+.1f}, +Y {y:+.1f} µm · "
+                    f"H {iso['hysteresis'] * 1e6:.3g} µm")
+    assert iso_text(documents["run"]["setups"][1]["iso230_4"], ["+Y", "+Z"], 1e6, "µm").count(" · ") == 1  # one direction: no H
+    assert RUN_MARKERS[1][0] != RUN_MARKERS[-1][0]  # the cw run drawn over the ccw one leaves both visible
+    html = (folder / "run" / "report.html").read_text()
+    assert "bb/A: measured (markers) and predicted by the calibrated model (lines); counter-clockwise\n  blue circles and solid lines, clockwise orange crosses and dashed lines." in html
+    assert "bb/B: measured (markers) and predicted by the calibrated model (lines).</figcaption>" in html
+    assert "the dashed ring is zero, the least-squares circle itself" in html
+
+
+def test_a_strategy_worse_than_none_is_said_in_words():
+    from kincal.report.montecarlo_report import worse_than_none
+
+    strategies = [{"strategy": s, "label": s, "validation_rms": {"median": m}} for s, m in (("none", 89.6e-6), ("A", 98.1e-6), ("B", 61e-6))]
+    (line,) = worse_than_none(strategies, 1e6, "µm")
+    assert line.startswith("A leaves more than the nominal NC (median RMS 98.1 against 89.6 µm): A sets the NC's own parameters")
+    assert worse_than_none(strategies[::2], 1e6, "µm") == []
+
+
+def test_the_design_report_shows_each_chosen_set_up_where_it_is():
+    from kincal.report.plan_report import setup_text
+
+    block = {"table_ball": [0.0, 0.05, -0.65], "tool_ball": [0.0, 0.0, 0.03], "radius": 0.15, "plane": "ZX", "samples": 51}
+    assert setup_text(block) == "table ball (0, 50, -650) mm, tool ball (0, 0, 30) mm, radius 150 mm, plane ZX, 51 samples"
+
+
+def test_compensate_polar_axes_are_the_machine_axes(tmp_path):
+    """The compensation figures label the polar axis +Y/+Z as the identification's do (they said 0°, 45°, ...)."""
+    from matplotlib.figure import Figure
+
+    import kincal.report.plots as plots
+    from kincal.compensation.residual_error import SetupResidual
+
+    seen = {}
+    original = Figure.add_subplot
+
+    def spy(self, *args, **kwargs):
+        axis = original(self, *args, **kwargs)
+        seen.setdefault("axes", []).append(axis)
+        return axis
+
+    Figure.add_subplot = spy
+    try:
+        angles = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+        curve = plots.Curve("none", "none", SetupResidual("bb/B", angles, 1e-5 * np.cos(angles)[:, None]))
+        plots.radial_error_figure([curve], "t", ((0, 1, 0), (0, 0, 1)))
+    finally:
+        Figure.add_subplot = original
+    polar, flat = seen["axes"]
+    assert [t.get_text() for t in polar.get_xticklabels()] == ["+Y", "+Z", "-Y", "-Z"]
+    assert flat.get_xlabel() == "θ (deg), from +Y towards +Z"
+    legend = flat.get_legend()
+    assert legend.get_bbox_to_anchor().transformed(flat.transAxes.inverted()).y1 < 0.0  # under the axes, over no curve

@@ -143,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
             raise CompensationError("--plot needs a circle set-up (a ball bar) in the experiment")
         circle = args.circle or circles[0]
         title = f"{machine.name}: radial error of the tool point on circle {circle}{_circle_text(experiment, circle)}"
-        outputs.append((args.plot, radial_error_figure(curves_for(results, circle), title), None))
+        plane = next(((e.setup.u, e.setup.v) for e in experiment.setups if e.label == circle and hasattr(e.setup, "u")), None)
+        outputs.append((args.plot, radial_error_figure(curves_for(results, circle), title, plane), None))
     folders: tuple[Path, ...] = ()
     if args.calibrated_machine:
         outputs += calibrated_machine_outputs(args.calibrated_machine, machine, identification.values(), note=f"identified from {args.experiment}")

@@ -10,12 +10,16 @@ Two panels for one circle (``setups[].circle``):
   smallest deviation, so the dashed circle is zero and outside it the path is outside the
   least-squares circle. The angular axis is labelled with the machine axes of the circle's
   plane (``+X`` at ``θ = 0`` for an ``XY`` circle, ``+Y`` at 90°), each ring of the grid is one
-  division of the stated scale (``2 µm/div``), an arrow shows the direction of travel;
+  division of the stated scale (``2 µm/div``) and carries its value, an arrow shows the direction
+  of travel; the circular deviation G, the centre offset and (both directions) the hysteresis H
+  of ISO 230-4 are written under it;
 - **unrolled**: the readings as the bar gives them, ``m`` against ``θ`` (degrees; the
   centring included), with the residual ``measured - predicted``.
 
 Measured readings are open markers, the calibrated model's prediction a line; with both
-directions of travel, the counter-clockwise run is blue and the clockwise run orange.
+directions of travel, the counter-clockwise run is blue circles and a solid line, the clockwise
+run orange crosses and a dashed line, so that one run drawn over the other leaves both visible.
+The legends sit outside the plotting areas, never over a curve.
 matplotlib is imported when a figure is made (Agg canvas, no pyplot).
 """
 
@@ -31,6 +35,8 @@ from kincal.report.figures import length_unit
 from kincal.report.iso230_4 import DIRECTION_NAMES, covers_full_circle, least_squares_circle, path_points
 
 RUN_COLOURS = {1: "#1f5fa8", -1: "#d9720b"}
+RUN_MARKERS = {1: ("o", "none", 3.4), -1: ("x", None, 3.6)}
+"""Marker, face colour (None: the run's colour) and size of each run: a cross shows through an open circle."""
 PREDICTED_COLOUR = "#222222"
 RESIDUAL_COLOUR = "#2ca02c"
 AXIS_NAMES = "XYZ"
@@ -90,6 +96,27 @@ def _arrays(circle: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     return arrays[0], arrays[1], arrays[2]
 
 
+def iso_text(iso: Any, names: list[str], scale: float, unit: str) -> str:
+    """``G 49.2 µm · centre offset +X -0.0, +Y -69.1 µm · H 1.46 µm``: the ISO 230-4 figures of ``setups[].iso230_4`` for the plot
+    (in the plot's unit; the centre offset along the plane's first two axes ``names``), or empty."""
+    if not isinstance(iso, dict):
+        return ""
+    parts = []
+    deviation = iso.get("circular_deviation")
+    if isinstance(deviation, (int, float)):
+        parts.append(f"G {deviation * scale:.3g} {unit}")
+    offset = iso.get("centre_offset")
+    if isinstance(offset, (list, tuple)) and len(offset) == 2 and all(isinstance(v, (int, float)) for v in offset):
+        largest = max(abs(offset[0]), abs(offset[1])) * scale
+        decimals = max(0, 2 - math.floor(math.log10(largest))) if largest > 0 else 0  # three digits of the larger
+        x, y = (round(v * scale, decimals) + 0.0 for v in offset)  # + 0.0: no "-0.0"
+        parts.append(f"centre offset {names[0]} {x:+.{decimals}f}, {names[1]} {y:+.{decimals}f} {unit}")
+    hysteresis = iso.get("hysteresis")
+    if isinstance(hysteresis, (int, float)):
+        parts.append(f"H {hysteresis * scale:.3g} {unit}")
+    return "ISO 230-4: " + " · ".join(parts) if parts else ""
+
+
 def radial_figure_png(setup: dict[str, Any]) -> bytes | None:
     """The polar and unrolled radial-error plot of one circle (the module docstring), as a PNG.
 
@@ -122,7 +149,7 @@ def radial_figure_png(setup: dict[str, Any]) -> bytes | None:
     runs = _runs(circle)
     both = len(runs) > 1
 
-    figure = Figure(figsize=(10.6, 4.7), dpi=100)
+    figure = Figure(figsize=(10.6, 5.6), dpi=100)
     FigureCanvasAgg(figure)
     polar = figure.add_subplot(1, 2, 1, projection="polar")
     flat = figure.add_subplot(1, 2, 2)
@@ -130,25 +157,31 @@ def radial_figure_png(setup: dict[str, Any]) -> bytes | None:
         full = covers_full_circle(angles[members])
         name = f" {DIRECTION_NAMES[sign]}" if both else ""
         colour = RUN_COLOURS[sign]
+        marker, face, size = RUN_MARKERS[sign]
+        face = colour if face is None else face
+        line = "-" if sign > 0 else "--"
         theta, shown = _closed(angles[members], about["measured"][members], full)
         _, model = _closed(angles[members], about["predicted"][members], full)
-        polar.plot(theta, shown, "o-", color=colour, markersize=3.2, markerfacecolor="none", linewidth=0.9, label=f"measured{name}")
-        polar.plot(theta, model, color=PREDICTED_COLOUR if not both else colour, linewidth=1.1,
-                   linestyle="-" if sign > 0 else "--", label=f"predicted{name}", alpha=0.85)
+        polar.plot(theta, shown, marker=marker, linestyle="-", color=colour, markersize=size, markerfacecolor=face, linewidth=0.7,
+                   label=f"measured{name}")
+        polar.plot(theta, model, color=PREDICTED_COLOUR if not both else colour, linewidth=1.1, linestyle=line,
+                   label=f"predicted{name}", alpha=0.85)
         theta, shown = _closed(angles[members], measured[members], full)
         _, model = _closed(angles[members], predicted[members], full)
         degrees = np.degrees(theta)
-        flat.plot(degrees, shown, "o", color=colour, markersize=3.2, markerfacecolor="none", label=f"measured{name}")
-        flat.plot(degrees, model, "-" if sign > 0 else "--", color=PREDICTED_COLOUR if not both else colour, linewidth=1.1,
-                  label=f"predicted{name}")
-        flat.plot(degrees, shown - model, ":", color=RESIDUAL_COLOUR, linewidth=1.2, label=f"measured − predicted{name}")
+        flat.plot(degrees, shown, marker, color=colour, markersize=size, markerfacecolor=face, label=f"measured{name}")
+        flat.plot(degrees, model, line, color=PREDICTED_COLOUR if not both else colour, linewidth=1.1, label=f"predicted{name}")
+        flat.plot(degrees, shown - model, ":", color=RESIDUAL_COLOUR if not both else colour, linewidth=1.2, label=f"measured − predicted{name}")
 
     ring = np.linspace(0.0, 2 * math.pi, 361)
-    polar.plot(ring, np.zeros_like(ring), "--", color="0.45", linewidth=0.8)
+    polar.plot(ring, np.zeros_like(ring), "--", color="0.45", linewidth=0.8, label="0: the least-squares circle")
     polar.set_rorigin(low - 1.4 * (high - low))
     polar.set_ylim(low, high)
-    polar.set_yticks(np.arange(low, high + step / 2, step))
-    polar.set_yticklabels([])
+    rings = np.arange(low, high + step / 2, step)
+    polar.set_yticks(rings)
+    for label in polar.set_yticklabels([f"{value:+g}" if value else "0" for value in rings], fontsize=7, color="0.25"):
+        label.set_bbox({"facecolor": "white", "edgecolor": "none", "alpha": 0.75, "pad": 0.6})
+    polar.set_rlabel_position(112.5)  # between the axes' labels, clear of the arrows at 30-60° and 210-240°
     u, v = circle.get("u", (1, 0, 0)), circle.get("v", (0, 1, 0))
     names = [axis_name(u), axis_name(v), axis_name(-np.asarray(u, dtype=float)), axis_name(-np.asarray(v, dtype=float))]
     polar.set_thetagrids([0, 90, 180, 270], names, fontsize=9, fontweight="bold")
@@ -162,7 +195,10 @@ def radial_figure_png(setup: dict[str, Any]) -> bytes | None:
                                    "connectionstyle": f"arc3,rad={0.25 * sign}"})
         polar.text((start + end) / 2, high + 0.62 * (high - low), DIRECTION_NAMES[sign], color=RUN_COLOURS[sign], fontsize=8,
                    ha="center", va="center")
-    polar.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(-0.32, 1.12), frameon=False)
+    polar.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(-0.5, 1.16), frameon=False)
+    figures = iso_text(setup.get("iso230_4"), names, scale, unit)
+    if figures:
+        polar.text(0.5, -0.13, figures, transform=polar.transAxes, ha="center", va="top", fontsize=8)
 
     flat.axhline(0.0, color="0.45", linestyle="--", linewidth=0.8)
     flat.set_xlabel(f"θ (deg), from {names[0]} towards {names[1]}", fontsize=9)
@@ -173,13 +209,13 @@ def radial_figure_png(setup: dict[str, Any]) -> bytes | None:
         flat.set_xticks(np.arange(0, 361, 45))
     flat.tick_params(labelsize=8)
     flat.grid(True, linewidth=0.4, alpha=0.6)
-    flat.legend(fontsize=7.5, loc="best")
+    flat.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2 if both else 3, frameon=False)  # under the axes, off every curve
     radius = setup["circle"].get("radius")
     title = f"{setup.get('label', '?')}: {plane_name(u, v)}"
     if isinstance(radius, (int, float)):
         title += f", radius {radius * 1e3:g} mm"
     figure.suptitle(title, fontsize=11)
-    figure.subplots_adjust(left=0.1, right=0.98, top=0.82, bottom=0.11, wspace=0.3)  # fixed: no tight_layout pass
+    figure.subplots_adjust(left=0.15, right=0.98, top=0.82, bottom=0.3 if both else 0.2, wspace=0.32)  # fixed: no tight_layout pass
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png")
     return buffer.getvalue()

@@ -55,8 +55,12 @@ def _strategy(result: StrategyResidual) -> dict[str, Any]:
     return entry
 
 
-def compensation_figures_png(section: dict[str, Any], machine: str) -> list[tuple[str, bytes]]:
-    """Per circle, ``(label, PNG)`` of every strategy's radial error on the true machine; empty without residuals."""
+def compensation_figures_png(section: dict[str, Any], machine: str, planes: dict[str, tuple[Any, Any]] | None = None) -> list[tuple[str, bytes]]:
+    """Per circle, ``(label, PNG)`` of every strategy's radial error on the true machine; empty without residuals.
+
+    ``planes``: each circle's in-plane axes ``(u, v)`` by label (``setups[].circle.u``, ``.v``), to
+    label the polar axis with the machine axes.
+    """
     strategies = [s for s in section.get("residuals") or [] if isinstance(s, dict)]
     if not strategies:
         return []
@@ -71,5 +75,6 @@ def compensation_figures_png(section: dict[str, Any], machine: str) -> list[tupl
             residual = SetupResidual(label, np.asarray(circle["angles"], dtype=float), np.asarray(circle["radial"], dtype=float)[:, None])
             curves.append(Curve(str(strategy.get("label", "?")), str(strategy.get("strategy", "")), residual))
         if curves:
-            figures.append((label, radial_error_figure(curves, f"{machine}: radial error of the tool point on circle {label}, true machine")))
+            figures.append((label, radial_error_figure(curves, f"{machine}: radial error of the tool point on circle {label}, true machine",
+                                                       (planes or {}).get(label))))
     return figures

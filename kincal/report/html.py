@@ -274,7 +274,8 @@ def _radial_figures(document: dict[str, Any]) -> list[dict[str, Any]]:
     for setup in _circles(document):
         png = radial_figure_png(setup)
         if png is not None:
-            figures.append({"label": setup.get("label", "?"), "png": _png(png)})
+            directions = (setup.get("circle") or {}).get("directions") or []
+            figures.append({"label": setup.get("label", "?"), "png": _png(png), "both": len(set(directions)) > 1})
     return figures
 
 
@@ -319,7 +320,9 @@ def _compensation(document: dict[str, Any]) -> dict[str, Any] | None:
             t = strategy.get("trajectory") or {}
             cells += [f"{_scaled(t.get('position_rms'), 1e6)} / {_scaled(t.get('position_max'), 1e6)}", _scaled(t.get("rotation_max"), 1e6)]
         rows.append({"label": strategy.get("label", "?"), "cells": cells})
-    figures = [{"label": label, "png": _png(png)} for label, png in compensation_figures_png(section, str(document.get("machine") or ""))]
+    planes = {str(s.get("label")): (s["circle"].get("u", (1, 0, 0)), s["circle"].get("v", (0, 1, 0)))
+              for s in document.get("setups") or [] if isinstance(s, dict) and isinstance(s.get("circle"), dict)}
+    figures = [{"label": label, "png": _png(png)} for label, png in compensation_figures_png(section, str(document.get("machine") or ""), planes)]
     return {"label": section.get("label", "?"), "parameters": parameters, "circles": circles, "trajectory": trajectory, "rows": rows,
             "figures": figures}
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import base64
 import io
 import math
+import statistics
 from typing import Any
 
 from kincal.report.figures import length_unit
@@ -70,7 +71,27 @@ def _compensation(block: dict[str, Any]) -> dict[str, Any]:
 
     rows = [{"label": s.get("label") or s.get("strategy", "?"), "rms": triple(s.get("validation_rms")), "max": triple(s.get("validation_max"))}
             for s in strategies]
-    return {"runs": len(block.get("runs") or []), "skipped": block.get("skipped"), "rows": rows, "unit": unit}
+    return {"runs": len(block.get("runs") or []), "skipped": block.get("skipped"), "rows": rows, "unit": unit,
+            "worse": worse_than_none(strategies, scale, unit)}
+
+
+def worse_than_none(strategies: list[dict[str, Any]], scale: float, unit: str) -> list[str]:
+    """A sentence per strategy whose median validation RMS is above the nominal NC's (``none``), with why that can happen."""
+    medians = {str(s.get("strategy")): _number((s.get("validation_rms") or {}).get("median")) for s in strategies}
+    labels = {str(s.get("strategy")): str(s.get("label") or s.get("strategy")) for s in strategies}
+    none = medians.get("none")
+    why = {
+        "A": "A sets the NC's own parameters to their identified values and leaves every error source outside the NC model as it is; "
+             "correcting only part of the error can add to the rest at some poses",
+        "B": "B fits the NC's parameters alone to the readings, so they also absorb what they can of the errors outside the NC model; "
+             "away from the measured poses that fit can be worse than none",
+    }
+    out = []
+    for key, median in medians.items():
+        if key != "none" and none is not None and median is not None and median > none:
+            out.append(f"{labels[key]} leaves more than the nominal NC (median RMS {median * scale:.3g} against {none * scale:.3g} {unit}): "
+                       + why.get(key, "its correction does not fit these machines") + " (docs/compensation.md, the strategies).")
+    return out
 
 
 def montecarlo_figure_png(document: dict[str, Any]) -> bytes | None:
@@ -103,9 +124,17 @@ def montecarlo_figure_png(document: dict[str, Any]) -> bytes | None:
         right = figure.add_subplot(grid[0, 1])
         values = [[float(v) for v in s["validation_rms"]["values"]] for s in strategies]
         scale, unit = length_unit(max(max(v) for v in values))
-        right.boxplot([[v * scale for v in vs] for vs in values], tick_labels=[str(s.get("label", s.get("strategy"))) for s in strategies],
-                      widths=0.5, medianprops={"color": RATIO_COLOUR})
+        none = next((statistics.median(v) for s, v in zip(strategies, values) if s.get("strategy") == "none"), None)
+        worse = [none is not None and s.get("strategy") != "none" and statistics.median(v) > none for s, v in zip(strategies, values)]
+        names = [str(s.get("label", s.get("strategy"))) + ("\n(> none)" if w else "") for s, w in zip(strategies, worse)]
+        right.boxplot([[v * scale for v in vs] for vs in values], tick_labels=names, widths=0.5, medianprops={"color": RATIO_COLOUR})
         right.tick_params(axis="x", labelrotation=30, labelsize=8)
+        for label, bad in zip(right.get_xticklabels(), worse):
+            if bad:
+                label.set_color(OFF_COLOUR)  # worse than no compensation: said in words under the figure
+        if none is not None:
+            right.axhline(none * scale, color="0.6", linestyle=":", linewidth=0.8, label="median of none")
+            right.legend(fontsize=7, loc="upper right", frameon=False)
         right.set_ylabel(f"validation RMS ({unit})")
         right.set_title(f"residual after compensation, {len(values[0])} runs", fontsize=9.5)
     buffer = io.BytesIO()

@@ -64,6 +64,27 @@ def planning_context(document: dict[str, Any]) -> dict[str, Any] | None:
     }
 
 
+def setup_text(block: Any) -> str:
+    """A chosen set-up as a person reads it: ``table ball (0, 0, -900) mm, radius 150 mm, plane YZ, 51 samples``.
+
+    Positions (three numbers, m) and ``radius`` / ``length`` (m) in mm; other keys as written.
+    """
+    if not isinstance(block, dict):
+        return ""
+    parts = []
+    for key, value in block.items():
+        name = key.replace("_", " ")
+        if isinstance(value, (list, tuple)) and len(value) == 3 and all(isinstance(v, (int, float)) for v in value):
+            parts.append(f"{name} ({', '.join(f'{v * 1e3:g}' for v in value)}) mm")
+        elif key in ("radius", "length", "travel") and isinstance(value, (int, float)):
+            parts.append(f"{name} {value * 1e3:g} mm")
+        elif key == "samples":
+            parts.append(f"{value} samples")
+        elif isinstance(value, (str, int, float, bool)):
+            parts.append(f"{name} {value}")
+    return ", ".join(parts)
+
+
 def _design(design: dict[str, Any]) -> dict[str, Any]:
     candidates = design.get("candidates") or {}
     values = design.get("criterion_value") or {}
@@ -75,6 +96,8 @@ def _design(design: dict[str, Any]) -> dict[str, Any]:
         "generated": candidates.get("generated"), "usable": candidates.get("usable"), "skipped": candidates.get("skipped"),
         "reasons": list(candidates.get("skipped_reasons") or []),
         "chosen": [c.get("label", "?") for c in design.get("chosen") or [] if isinstance(c, dict)],
+        "chosen_setups": [{"label": c.get("label", "?"), "readings": c.get("readings", ""), "setup": setup_text(c.get("setup"))}
+                          for c in design.get("chosen") or [] if isinstance(c, dict)],
         "readings": sum(int(c.get("readings") or 0) for c in design.get("chosen") or [] if isinstance(c, dict)),
         "plan_value": _fmt(values.get("plan"), 6), "greedy_value": _fmt(values.get("greedy"), 6), "design_value": _fmt(values.get("design"), 6),
         "exchanges": design.get("exchanges"), "passes": design.get("passes"), "file": design.get("experiment_file"),

@@ -125,7 +125,8 @@ def design_document(design: Design, experiment_file: str | None) -> dict[str, An
         "candidates": {"generated": design.generated, "usable": len(design.candidates), "skipped": len(design.skipped),
                        "skipped_reasons": design.skipped[:SHOWN_REASONS]},
         "identifiable": [design.base[j].name for j in design.pruning.kept],
-        "chosen": [{"label": c.label, "readings": int(size)} for c, size in zip(design.chosen, _chosen_readings(design))],
+        "chosen": [{"label": c.label, "readings": int(size), "setup": {k: v for k, v in c.block.items() if k != "label"}}
+                   for c, size in zip(design.chosen, _chosen_readings(design))],
         "criterion_value": {"plan": design.plan_value, "design": selection.value, "greedy": selection.greedy_value},
         "exchanges": selection.exchanges,
         "passes": selection.passes,

@@ -61,8 +61,17 @@ def curves_for(results: Sequence[StrategyResidual], circle: str) -> list[Curve]:
     return curves
 
 
-def radial_error_figure(curves: Sequence[Curve], title: str = "") -> bytes:
-    """The figure as PNG bytes (see the module docstring)."""
+def radial_error_figure(curves: Sequence[Curve], title: str = "", plane: tuple[Sequence[float], Sequence[float]] | None = None) -> bytes:
+    """The figure as PNG bytes (see the module docstring).
+
+    Args:
+        curves: one per strategy.
+        title: the figure's title.
+        plane: the circle's in-plane axes ``(u, v)`` (base frame; ``θ = 0`` along ``u``): the polar
+            axis is then labelled with the machine axes (``+X``, ``+Y``, ``-X``, ``-Y``) as the
+            identification's circle plots are, and the unrolled one ``θ from +X towards +Y``.
+    """
+    from kincal.report.circle_figures import axis_name
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -89,13 +98,19 @@ def radial_error_figure(curves: Sequence[Curve], title: str = "") -> bytes:
     polar.set_yticks([-largest, 0.0, largest], [f"{-largest:.3g}", "0", f"{largest:.3g}"], fontsize=8)
     polar.set_rlabel_position(67.5)
     polar.set_title("radial error (µm); dotted: zero", fontsize=10)
+    towards = ""
+    if plane is not None:
+        u, v = (np.asarray(axis, dtype=float) for axis in plane)
+        names = [axis_name(u), axis_name(v), axis_name(-u), axis_name(-v)]
+        polar.set_thetagrids([0, 90, 180, 270], names, fontsize=9, fontweight="bold")
+        towards = f", from {names[0]} towards {names[1]}"
     flat.axhline(0.0, color="k", linestyle=":", linewidth=0.7)
-    flat.set_xlabel("θ (deg)")
+    flat.set_xlabel(f"θ (deg){towards}")
     flat.set_ylabel("radial error (µm)")
     flat.set_xlim(0.0, 360.0)
     flat.set_xticks(np.arange(0, 361, 45))
     flat.grid(True, linewidth=0.4)
-    flat.legend(fontsize=8, loc="best")
+    flat.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)  # under the axes, off every curve
     flat.set_title("unrolled", fontsize=10)
     if title:
         figure.suptitle(title, fontsize=11)
