@@ -257,7 +257,7 @@ def test_run_refuses_a_foreign_results_file_and_writes_nothing(tmp_path, capsys)
 
     (tmp_path / "results.json").write_text('{"mine": true}\n')
     assert main(["run", str(PAPER), "--out", str(tmp_path)]) == 2
-    assert "refusing to overwrite a file kincal did not write" in capsys.readouterr().err
+    assert "refusing to replace a folder that is not empty and was not written by kincal" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.json"]
     assert (tmp_path / "results.json").read_text() == '{"mine": true}\n'
 

@@ -8,6 +8,7 @@ and, through the CLI, exit 2 with one ``kincal: error:`` line and nothing writte
 from __future__ import annotations
 
 import re
+import shutil
 from pathlib import Path
 
 import pytest
@@ -320,7 +321,7 @@ def test_run_out_an_existing_file_is_refused(tmp_path, capsys, small_paper, quic
 
 def test_run_keeps_the_users_files_in_its_out_folder(tmp_path, capsys, small_paper, quick_report):
     out = tmp_path / "A"
-    (out / "measurements").mkdir(parents=True)
+    assert cli(capsys, "run", small_paper, "--out", out)[0] == 0  # kincal's folder (an empty or foreign one is refused)
     (out / "notes.txt").write_text("keep me")
     (out / "measurements" / "bb_D.csv").write_text("sample,radial\n0,1\n")
     assert cli(capsys, "run", small_paper, "--out", out)[0] == 0
@@ -330,24 +331,29 @@ def test_run_keeps_the_users_files_in_its_out_folder(tmp_path, capsys, small_pap
 
 def test_run_writes_nothing_when_one_target_is_a_users_file(tmp_path, capsys, small_paper, quick_report):
     out = tmp_path / "A"
-    (out / "measurements").mkdir(parents=True)
+    assert cli(capsys, "run", small_paper, "--out", out)[0] == 0  # kincal's folder: its own files may be replaced
     measured = out / "measurements" / "bb_B.csv"
-    measured.write_text("sample,radial\n0,1\n")
+    measured.write_text("sample,radial\n0,1\n")  # the user's measurement in its place
+    before = snapshot(out)
     status, _, err = cli(capsys, "run", small_paper, "--out", out)
     assert_one_line_error(status, err, rf"{re.escape(str(measured))}: refusing to overwrite a file kincal did not write")
-    assert snapshot(out) == {"measurements/bb_B.csv": b"sample,radial\n0,1\n"}
+    assert snapshot(out) == before and before["measurements/bb_B.csv"] == b"sample,radial\n0,1\n"
 
 
 @pytest.mark.parametrize("link", ["measurements", "results.json"])
 def test_a_symbolic_link_inside_out_is_not_followed(tmp_path, capsys, small_paper, quick_report, link):
     out, elsewhere = tmp_path / "A", tmp_path / "elsewhere"
-    out.mkdir()
+    assert cli(capsys, "run", small_paper, "--out", out)[0] == 0  # kincal's folder; then one of its outputs becomes a link
     elsewhere.mkdir()
+    if link == "measurements":
+        shutil.rmtree(out / link)
+    else:
+        (out / link).unlink()
     target = elsewhere if link == "measurements" else elsewhere / "results.json"
     (out / link).symlink_to(target, target_is_directory=link == "measurements")
     status, _, err = cli(capsys, "run", small_paper, "--out", out)
     assert_one_line_error(status, err, rf"{re.escape(str(out / link))}: is a symbolic link; kincal writes its outputs only inside .* does not follow links$")
-    assert list(elsewhere.iterdir()) == [] and [p.name for p in out.iterdir()] == [link]
+    assert list(elsewhere.iterdir()) == [] and (out / link).is_symlink()
 
 
 def test_ctrl_c_while_writing_leaves_the_earlier_outputs_whole(tmp_path, capsys, monkeypatch, small_paper, quick_report):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 import tempfile
@@ -15,12 +14,13 @@ from kincal.commands import JIT_HELP, registry_from
 from kincal.commands.fitting import add_fitting_arguments, with_fitting
 from kincal.errors import ConfigError
 from kincal.files.measurement_csv import MARKER as MEASUREMENT_MARKER
-from kincal.files.output_files import Output, check_replaceable_folder, write_all
+from kincal.files.output_files import Output, check_replaceable_folder, write_all, written_by_kincal
+from kincal.files.paths import is_file
 from kincal.identification.experiment import Experiment, SetupEntry, load_experiment
 from kincal.identification.limits import MAX_GRID_NODES, MAX_READINGS, check_limits
 from kincal.identification.pipeline import HeldOut, Identification, check_strictly, identify
 from kincal.model.kinematics import Kinematics
-from kincal.report.results import RESULTS_MARKER, SCHEMA, format_table, results_document, results_text
+from kincal.report.results import RESULTS_MARKER, format_table, results_document, results_text
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -116,12 +116,11 @@ def check_output_folder(folder: Path | None) -> None:
 
 
 def is_results_folder(folder: Path) -> bool:
-    """Whether ``folder`` holds a kincal output: a ``results.json`` written by kincal (its first line, then its schema)."""
-    try:
-        with open(folder / "results.json", encoding="utf-8") as file:
-            return json.loads(file.read()).get("schema") == SCHEMA
-    except (OSError, ValueError, AttributeError):
-        return False
+    """Whether ``folder`` holds a kincal output: a ``results.json`` or a ``report.html`` kincal wrote (its marker line)."""
+    from kincal.report.html import REPORT_MARKER
+
+    return any(is_file(folder / name) and written_by_kincal(folder / name, marker)
+               for name, marker in (("results.json", RESULTS_MARKER), ("report.html", REPORT_MARKER)))
 
 
 def run(args: argparse.Namespace) -> int:
