@@ -94,7 +94,7 @@ def test_eij_json_equals_the_kinematics(capsys, tsai, pose):
 
 
 def test_unknown_machine_lists_the_available_ones(capsys):
-    assert_user_error(*run(capsys, "show", "tsai"), r"^kincal: error: unknown machine 'tsai'; available: .*arm6r, .*tsai_pkm")
+    assert_user_error(*run(capsys, "show", "tsai"), r"^kincal: error: unknown machine 'tsai' \(did you mean 'tsai_pkm'\?\); available: .*arm6r, .*tsai_pkm")
 
 
 def test_missing_machine_file(capsys, tmp_path):
@@ -131,3 +131,82 @@ def test_a_real_process_exits_2_with_one_line(argv):
     assert result.stdout == ""
     assert len(result.stderr.splitlines()) == 1, result.stderr
     assert result.stderr.startswith("kincal: error: ") and result.stderr.endswith("\n")
+
+
+@pytest.mark.parametrize("command", ["run", "identify"])
+def test_run_out_refuses_a_folder_kincal_did_not_write(capsys, tmp_path, command):
+    """As calibrate does, before any work: the user's folder is left as it was."""
+    foreign = tmp_path / "notes"
+    foreign.mkdir()
+    (foreign / "todo.txt").write_text("mine\n")
+    assert_user_error(*run(capsys, command, str(MACHINES / "tsai_pkm" / "paper_experiment.yaml"), "--out", str(foreign)),
+                      r"^kincal: error: .*notes: refusing to replace a folder that is not empty and was not written by kincal; choose another --out$")
+    assert sorted(p.name for p in foreign.iterdir()) == ["todo.txt"]
+    (tmp_path / "a_file").write_text("x")
+    assert_user_error(*run(capsys, command, str(MACHINES / "tsai_pkm" / "paper_experiment.yaml"), "--out", str(tmp_path / "a_file")),
+                      r"a_file: --out must be a folder; a file of that name exists$")
+
+
+def test_run_out_replaces_its_own_output(capsys, tmp_path):
+    out = tmp_path / "results"
+    for _ in range(2):
+        status, _, err = run(capsys, "run", str(MACHINES / "tsai_pkm" / "paper_experiment.yaml"), "--out", str(out))
+        assert status == 0, err
+    assert sorted(p.name for p in out.iterdir()) == ["measurements", "report.html", "results.json"]
+
+
+@pytest.mark.parametrize("command", ["run", "identify", "compensate", "predict", "plan"])
+def test_an_experiment_command_on_a_machine_file_says_what_the_file_is(capsys, tmp_path, command):
+    extra = {"compensate": ["--trajectory", "t.csv", "--out", str(tmp_path / "c.csv")], "predict": ["t.csv"]}.get(command, [])
+    assert_user_error(*run(capsys, command, str(MACHINES / "tsai_pkm" / "tsai_pkm.yaml"), *extra),
+                      r"tsai_pkm\.yaml: this is a machine file \(kincal_machine\), not an experiment: kincal show FILE describes it; "
+                      r"an experiment names it with 'machine:' .*\(e\.g\. machines/tsai_pkm/paper_experiment\.yaml")
+    assert_user_error(*run(capsys, command, str(MACHINES / "arm6r" / "arm6r.urdf"), *extra),
+                      r"arm6r\.urdf: this is a URDF \(a robot\), not an experiment: kincal show FILE describes the machine, "
+                      r"kincal calibrate FILE MEASUREMENTS\.csv calibrates a serial robot; the command takes an experiment YAML")
+
+
+def test_eij_columns_stay_in_line_for_long_names():
+    from kincal.commands.eij import eij_table
+    from kincal.model.parameters import Parameter
+
+    parameters = [Parameter("a", 1, "length", 1e-4), Parameter("gripper_left_fingertip_joint_rz_very_long", 2, "angle", 1e-3)]
+    lines = eij_table(parameters, np.array([[1.0, -0.25]] * 6), ("dx", "dy", "dz", "drx", "dry", "drz")).splitlines()
+    assert len({len(line) for line in lines}) == 1, lines  # every row as wide as the header
+    assert [line.index("dx") + 2 for line in lines[:1]] == [len(lines[1]) - 55]  # the first value column ends under "dx"
+    assert lines[2].split()[1:3] == ["gripper_left_fingertip_joint_rz_very_long", "rad"]
+
+
+def test_run_prints_the_parameter_rule_once_and_the_select_cv_choice(capsys):
+    paper = str(MACHINES / "tsai_pkm" / "paper_experiment.yaml")
+    status, out, err = run(capsys, "run", paper)
+    assert status == 0, err
+    assert "\nparameters: full geometry (153 readings for the 19 parameters of the full geometry, at least 5 each)\n" in out
+    assert out.count("full geometry") == 2
+    status, out, err = run(capsys, "run", paper, "--parameters", "full", "--select", "cv")
+    assert status == 0, err
+    assert re.search(r"^select: cv chose the pruning tolerance 0\.15 \(cross-validated weighted RMS, 1 = the noise, of each tried: "
+                     r"0\.001 [\d.e+-]+, 0\.01 .*, 0\.15 [\d.e+-]+\)$", out, re.M), out
+
+
+def test_residuals_read_in_mm_when_they_are_millimetres():
+    from kincal.report.units import residual_display
+
+    assert residual_display([3.368e-3, 2.4e-3]) == (1e3, "mm")  # TIAGo under motion capture: calibrate's unit too
+    assert residual_display([14.25e-6, 3e-16]) == (1e6, "µm")  # the paper's ball bar
+    assert residual_display([float("nan"), None, 5e-4]) == (1e6, "µm")
+
+
+def test_identify_without_measurements_says_where_they_go(capsys, tmp_path):
+    paper = str(MACHINES / "tsai_pkm" / "paper_experiment.yaml")
+    assert_user_error(*run(capsys, "identify", paper),
+                      r"paper_experiment\.yaml: set-up 'bb/A' has no measurement file: give --measurements DIR, a folder with one "
+                      r"<instrument>_<setup>\.csv per set-up \(here bb_A\.csv, bb_B\.csv, bb_C\.csv\), or simulate them with kincal run .*"
+                      r"paper_experiment\.yaml \(--out DIR writes DIR/measurements/ so\)$")
+    assert run(capsys, "run", paper, "--out", str(tmp_path / "sim"))[0] == 0
+    (tmp_path / "sim" / "measurements" / "bb_B.csv").unlink()
+    assert_user_error(*run(capsys, "identify", paper, "--measurements", str(tmp_path / "sim" / "measurements")),
+                      r"measurements: no file bb_B\.csv for set-up 'bb/B'; --measurements DIR holds one <instrument>_<setup>\.csv per set-up "
+                      r"\(bb_A\.csv, bb_B\.csv, bb_C\.csv\); found: bb_A\.csv, bb_C\.csv$")
+    assert_user_error(*run(capsys, "identify", paper, "--measurements", str(tmp_path / "none")),
+                      r"none: --measurements takes a folder of <instrument>_<setup>\.csv files, one per set-up$")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import json
 import re
 from pathlib import Path
 
@@ -281,7 +282,7 @@ def test_nc_parameter_file_round_trip_and_bad_files(paper, tmp_path):
     assert np.array_equal(back.nc_values, compensation.nc_values) and np.array_equal(back.extra_values, compensation.extra_values)
     text = path.read_text()
     for old, new, error, message in [
-        ("name: left_ground_y,", "name: left_ground_w,", UnknownNameError, "unknown error source 'left_ground_w'; available: left_ground_y"),
+        ("name: left_ground_y,", "name: left_ground_w,", UnknownNameError, "unknown error source 'left_ground_w' \\(did you mean 'left_ground_z', 'left_ground_y' or 'left_ground_axial'\\?\\); available: left_ground_y"),
         ("name: left_ground_y, index: 1, unit: m", "name: left_torsion, index: 15, unit: rad", CompensationError, "'left_torsion' is not in the NC model"),
         ("machine: tsai_pkm", "machine: arm6r", ConfigError, "the file is for machine 'arm6r'"),
         ("  - {name: left_ground_y, index: 1, unit: m, value: ", "  - {name: left_ground_y, index: 1, unit: rad, value: ", ConfigError, "'left_ground_y' is in m"),
@@ -723,3 +724,39 @@ def test_joint_targets_outside_the_limits_are_a_warning(arm6r, tmp_path):
     path.write_text(",".join(ARM_JOINTS) + "\n0,-1,1,0,1,0\n0,-1,3.2,0,1,0\n", encoding="utf-8")
     trajectory = read_trajectory(path, machine)
     assert trajectory.warnings == (f"{path}: joint 'elbow_joint' is outside its URDF limits [-3.14159, 3.14159] on 1 row(s): line(s) 3",)
+
+
+def test_cli_takes_the_fitting_flags_of_run(tmp_path, capsys, run_cli):
+    """A fit tuned on the command line is the one compensated: --parameters none identifies no machine error, so A sends nominal commands."""
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text("x,y,z\n0,0,-0.9\n0.1,0.05,-1.0\n", encoding="utf-8")
+    nominal = tmp_path / "none.csv"
+    argv = ["compensate", str(PAPER), "--trajectory", str(trajectory), "--strategy", "A", "--loss", "huber", "--noise", "none"]
+    assert run_cli([*argv, "--parameters", "none", "--out", str(nominal)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.splitlines()[0].startswith("strategy  A") and "  nc" not in printed  # no error source in the NC
+    assert run_cli([*argv, "--out", str(tmp_path / "full.csv")]) == 0
+    assert "left_ground_axial" in capsys.readouterr().out
+
+    def rows(path):
+        return np.array([[float(v) for v in line.split(",")] for line in path.read_text().splitlines() if line[:1].isdigit()])
+
+    none, full = rows(nominal), rows(tmp_path / "full.csv")  # sample, x, y, z, left_q, right_q, back_q, d_x, d_y, d_z
+    assert np.abs(full[:, 4:7] - none[:, 4:7]).max() == pytest.approx(4.83e-6, rel=0.01)  # the identified errors move the commands
+
+
+def test_cli_timings_cover_every_phase(tmp_path, capsys, run_cli):
+    """compensate's timings table showed 1.97 s of a 23 s command (the identification's phases only)."""
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text("x,y,z\n0,0,-0.9\n", encoding="utf-8")
+    argv = ["compensate", str(PAPER), "--trajectory", str(trajectory), "--out", str(tmp_path / "c.csv"), "--report", str(tmp_path / "r"), "--timings"]
+    assert run_cli(argv) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    match = re.fullmatch(r"timings \(s\): load ([\d.]+), graph ([\d.]+), measurements ([\d.]+), eij ([\d.]+), solve ([\d.]+), "
+                         r"compensation ([\d.]+), residual_error ([\d.]+), outputs ([\d.]+), report ([\d.]+), write ([\d.]+); total ([\d.]+)", last)
+    assert match, last
+    *phases, total = (float(v) for v in match.groups())
+    assert sum(phases) <= total + 0.01  # parts of the total
+    table = json.loads((tmp_path / "r" / "results.json").read_text())["timings"]
+    assert list(table) == ["load", "graph", "measurements", "eij", "solve", "compensation", "residual_error", "outputs"]
+    assert "drawing this report's figures and writing the files come after it" in (tmp_path / "r" / "report.html").read_text()

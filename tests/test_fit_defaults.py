@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -107,7 +108,8 @@ def tiago_default():
 @needs_tiago
 def test_the_default_predicts_left_out_postures_no_worse_than_the_best_of_three(tiago_default):
     result = tiago_default
-    assert result.choice is not None and "fewer than 5 each" in result.choice.rule
+    assert result.choice is not None and re.fullmatch(r"\d+ readings for the \d+ parameters of the full geometry, fewer than 5 each: "
+                                                      r"chosen by 5-fold cross-validation", result.choice.rule), result.choice.rule
     assert result.options.parameters == "full" and result.options.prior == "tolerance"  # the 5-fold choice: the tolerance prior
     candidates = {**standard_candidates(result.options), "default": ("the default's choice", result.options)}
     cv = cross_validation(result.model, result.observed, result.sigma, result.matrix, result.nominal, candidates, 37)
@@ -206,7 +208,7 @@ def test_with_plenty_of_postures_the_default_is_the_plain_full_fit(arm, tmp_path
     default = calibrated(tmp_path, machine, train, held=held, name="default")
     plain = calibrated(tmp_path, machine, train, dataclasses.replace(TRACKER, fit=dataclasses.replace(TRACKER.fit, parameters="full")),
                        held=held, name="plain")
-    assert "at least 5 each" in default.identification.choice.rule
+    assert default.identification.choice.rule == "600 readings for the 27 parameters of the full geometry, at least 5 each"
     assert default.identification.validation.after["rms"] == pytest.approx(plain.identification.validation.after["rms"], rel=0.01)
     # the predicted sigma of the held-out readings' errors is honest: the parameters' part and the noise are what they show
     validation = default.identification.validation
@@ -225,8 +227,6 @@ def arm_readings(arm):  # noqa: F811
 
 @pytest.mark.parametrize("mistake, message", [
     ("swap", r"the readings look mirrored \(two of the x, y, z columns swapped, or one negated\)"),
-    ("mm", r"the target positions spread 1\.\d+e\+03 times what the nominal machine moves its tool .*millimetres read as metres"),
-    ("degrees", r"joint 'elbow_joint' reaches .* rad, beyond ±2π: degrees read as radians\?"),
 ])
 def test_garbage_data_are_named_and_strict_makes_them_errors(arm, arm_readings, tmp_path, capsys, mistake, message):  # noqa: F811
     machine, _ = arm
@@ -243,6 +243,33 @@ def test_garbage_data_are_named_and_strict_makes_them_errors(arm, arm_readings, 
     assert __import__("re").search(message, err), err  # a warning, or in the error when the fit itself fails
     status, _, err = run_cli(capsys, "calibrate", str(ARM), str(bad), "--tip", "tool0", "--noise", "15um", "--strict", "--out", str(tmp_path / "strict"))
     assert status != 0 and __import__("re").search(message, err) and not (tmp_path / "strict").exists(), err
+
+
+@pytest.mark.parametrize("mistake, message", [
+    ("mm", r"bad\.csv: the target positions spread 1,0\d\d times as far as the nominal tool \(640 m against 0\.611 m RMS\): "
+           r"millimetres read as metres; give --length-unit mm \(in an experiment file: length_unit: mm\)$"),
+    ("m", r"bad\.csv: the target positions spread 0\.001 times as far as the nominal tool \(0\.00064 m against 0\.611 m RMS\): "
+          r"metres read as millimetres; give --length-unit m \(length_unit: m\)$"),
+    ("degrees", r"bad\.csv: 2 revolute joints reach beyond ±2π \('shoulder_lift_joint' \d+(\.\d+)? rad, 'elbow_joint' \d+\.\d+ rad\): "
+                r"degrees read as radians; give --angle-unit deg \(in an experiment file: angle_unit: deg\)$"),
+])
+def test_a_unit_mix_up_is_one_short_error_before_any_fit(arm, arm_readings, tmp_path, capsys, mistake, message):  # noqa: F811
+    machine, _ = arm
+    data = arm_readings
+    q, positions = data.q.copy(), data.positions.copy()
+    if mistake == "degrees":
+        q[:, 1:3] = np.degrees(q[:, 1:3])
+    bad = write_readings(tmp_path / "bad.csv", machine, dataclasses.replace(data, q=q, positions=positions))
+    unit = {"mm": [], "m": ["--length-unit", "mm"], "degrees": []}[mistake]
+    if mistake == "mm":
+        bad = write_readings(tmp_path / "bad.csv", machine, dataclasses.replace(data, positions=positions * 1000.0))
+    elif mistake == "m":  # a file in metres declared in mm: the prismatic joints would be read as mm too, the arm has none
+        pass
+    status, out, err = run_cli(capsys, "calibrate", str(ARM), str(bad), "--tip", "tool0", "--noise", "15um", *unit, "--out", str(tmp_path / "out"))
+    assert status == 2 and not (tmp_path / "out").exists()
+    assert err.count("\n") == 1 and len(err.replace(str(bad), "")) < 220, err
+    assert __import__("re").search(r"^kincal: error: .*" + message, err.rstrip("\n")), err
+    assert "did not converge" not in err and "set-up" not in err
 
 
 def test_strict_passes_good_data(arm, arm_readings, tmp_path, capsys):  # noqa: F811

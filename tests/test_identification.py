@@ -245,7 +245,7 @@ def test_setup_leaving_the_workspace_names_the_setup_and_sample(tmp_path):
     ("change", "error", "message"),
     [
         (lambda d: d.update(colour="red"), ConfigError, r"unknown key 'colour'"),
-        (lambda d: d["instruments"][0].update(type="tracker"), UnknownNameError, r"unknown instrument 'tracker'; available: .*ballbar"),
+        (lambda d: d["instruments"][0].update(type="tracker"), UnknownNameError, r"unknown instrument 'tracker' \(did you mean 'laser_tracker'\?\); available: .*ballbar"),
         (lambda d: d["simulation"]["true_errors"].update(nothing=1e-6), UnknownNameError, r"unknown error source 'nothing'"),
         (lambda d: d["simulation"]["true_errors"].update(back_torsion="50 um"), UnitError, r"'um' is not a unit of angle"),
         (lambda d: d.update(preferred=["nope"]), UnknownNameError, r"preferred\[0\]"),
@@ -267,7 +267,7 @@ def test_run_refuses_a_foreign_results_file_and_writes_nothing(tmp_path, capsys)
 
     (tmp_path / "results.json").write_text('{"mine": true}\n')
     assert main(["run", str(PAPER), "--out", str(tmp_path)]) == 2
-    assert "refusing to overwrite a file kincal did not write" in capsys.readouterr().err
+    assert "refusing to replace a folder that is not empty and was not written by kincal" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.json"]
     assert (tmp_path / "results.json").read_text() == '{"mine": true}\n'
 

@@ -8,6 +8,7 @@ and, through the CLI, exit 2 with one ``kincal: error:`` line and nothing writte
 from __future__ import annotations
 
 import re
+import shutil
 from pathlib import Path
 
 import pytest
@@ -320,7 +321,7 @@ def test_run_out_an_existing_file_is_refused(tmp_path, capsys, small_paper, quic
 
 def test_run_keeps_the_users_files_in_its_out_folder(tmp_path, capsys, small_paper, quick_report):
     out = tmp_path / "A"
-    (out / "measurements").mkdir(parents=True)
+    assert cli(capsys, "run", small_paper, "--out", out)[0] == 0  # kincal's folder (an empty or foreign one is refused)
     (out / "notes.txt").write_text("keep me")
     (out / "measurements" / "bb_D.csv").write_text("sample,radial\n0,1\n")
     assert cli(capsys, "run", small_paper, "--out", out)[0] == 0
@@ -330,24 +331,29 @@ def test_run_keeps_the_users_files_in_its_out_folder(tmp_path, capsys, small_pap
 
 def test_run_writes_nothing_when_one_target_is_a_users_file(tmp_path, capsys, small_paper, quick_report):
     out = tmp_path / "A"
-    (out / "measurements").mkdir(parents=True)
+    assert cli(capsys, "run", small_paper, "--out", out)[0] == 0  # kincal's folder: its own files may be replaced
     measured = out / "measurements" / "bb_B.csv"
-    measured.write_text("sample,radial\n0,1\n")
+    measured.write_text("sample,radial\n0,1\n")  # the user's measurement in its place
+    before = snapshot(out)
     status, _, err = cli(capsys, "run", small_paper, "--out", out)
     assert_one_line_error(status, err, rf"{re.escape(str(measured))}: refusing to overwrite a file kincal did not write")
-    assert snapshot(out) == {"measurements/bb_B.csv": b"sample,radial\n0,1\n"}
+    assert snapshot(out) == before and before["measurements/bb_B.csv"] == b"sample,radial\n0,1\n"
 
 
 @pytest.mark.parametrize("link", ["measurements", "results.json"])
 def test_a_symbolic_link_inside_out_is_not_followed(tmp_path, capsys, small_paper, quick_report, link):
     out, elsewhere = tmp_path / "A", tmp_path / "elsewhere"
-    out.mkdir()
+    assert cli(capsys, "run", small_paper, "--out", out)[0] == 0  # kincal's folder; then one of its outputs becomes a link
     elsewhere.mkdir()
+    if link == "measurements":
+        shutil.rmtree(out / link)
+    else:
+        (out / link).unlink()
     target = elsewhere if link == "measurements" else elsewhere / "results.json"
     (out / link).symlink_to(target, target_is_directory=link == "measurements")
     status, _, err = cli(capsys, "run", small_paper, "--out", out)
     assert_one_line_error(status, err, rf"{re.escape(str(out / link))}: is a symbolic link; kincal writes its outputs only inside .* does not follow links$")
-    assert list(elsewhere.iterdir()) == [] and [p.name for p in out.iterdir()] == [link]
+    assert list(elsewhere.iterdir()) == [] and (out / link).is_symlink()
 
 
 def test_ctrl_c_while_writing_leaves_the_earlier_outputs_whole(tmp_path, capsys, monkeypatch, small_paper, quick_report):
@@ -722,8 +728,9 @@ def test_tiago_positions_in_millimetres_read_as_metres_suggest_the_length_unit(t
     status, _, err = cli(capsys, "calibrate", tiago / "tiago.urdf", in_mm, "--tip", "wrist_ft_tool_link", "--out", tmp_path / "out")
     error = [line for line in err.splitlines() if line.startswith("kincal: error:")]
     assert status == 2 and len(error) == 1, err
-    assert re.search(r"train_mm.csv: the target positions spread 1.\d+e\+03 times what the nominal machine moves its tool .*"
-                     r"millimetres read as metres \(give --length-unit mm, or length_unit: mm\)", error[0]), error[0]
+    assert re.search(r"train_mm.csv: the target positions spread 1,\d{3} times as far as the nominal tool .*"
+                     r"millimetres read as metres; give --length-unit mm \(in an experiment file: length_unit: mm\)$", error[0]), error[0]
+    assert "set-up" not in error[0] and "did not converge" not in error[0]  # no ball-bar advice from a fit that should not have run
     assert not (tmp_path / "out").exists()
 
 
@@ -867,7 +874,7 @@ def test_a_name_with_a_line_break_gives_a_one_line_message(tmp_path, capsys, nam
     from kincal.errors import UnknownNameError
 
     path = tsai_copy(tmp_path, machine=lambda text: text.replace("joint: left_j1", f"joint: {json.dumps(name)}", 1))  # a YAML "..." string
-    error = raises(UnknownNameError, r"tsai_pkm.yaml: error_sources\[0\].joint: unknown joint 'left\\(n|u2028|r|x85)j1'; available: ", load_machine, path)
+    error = raises(UnknownNameError, r"tsai_pkm.yaml: error_sources\[0\].joint: unknown joint 'left\\(n|u2028|r|x85)j1' \(did you mean 'left_j1'\?\); available: ", load_machine, path)
     assert len(str(error).splitlines()) == 1 and error.name == name  # the field keeps the name as written
     status, _, err = cli(capsys, "show", path)
     assert_one_line_error(status, err, "unknown joint 'left")

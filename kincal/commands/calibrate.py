@@ -18,7 +18,7 @@ import numpy as np
 from kincal.commands import registry_from
 from kincal.commands.fitting import add_fitting_arguments, fit_changes, folds
 from kincal.commands.run import print_warnings
-from kincal.errors import ConfigError, UnitError
+from kincal.errors import ConfigError, MeasurementFileError, UnitError
 from kincal.files.joint_csv import unit_factor
 from kincal.files.units import ANGLE_UNITS, LENGTH_UNITS, parse_quantity
 from kincal.identification.limits import MAX_READINGS
@@ -64,7 +64,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                              "instrument registered again on them alone, the calibrated robot held fixed; repeatable")
     parser.add_argument("--max-readings", type=int, metavar="N",
                         help=f"allow up to N readings, 3 per position posture (default {MAX_READINGS:,}; docs/limits.md)")
-    parser.add_argument("--seed", type=int, help="the same as --fold-seed")
+    parser.add_argument("--seed", type=int, help="an alias of --fold-seed: the shuffle of the cross-validation folds (calibrate simulates nothing)")
     add_fitting_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -102,8 +102,13 @@ def run(args: argparse.Namespace) -> int:
     machine = load_serial(args.urdf, args.tip)
     options = options_from(args, parse_fixed(args.fix, machine, args.length_unit, args.angle_unit))
     where = (args.out or args.measurements.parent) / "experiment.yaml"
-    calibration = calibrate(args.urdf, args.measurements, tip=args.tip, options=options, validate=args.validate,
-                            validate_new_session=args.validate_new_session, registry=registry_from(args), where=where)
+    try:
+        calibration = calibrate(args.urdf, args.measurements, tip=args.tip, options=options, validate=args.validate,
+                                validate_new_session=args.validate_new_session, registry=registry_from(args), where=where)
+    except MeasurementFileError as error:
+        if args.tip is not None or "missing joint column" not in error.message:
+            raise
+        raise MeasurementFileError(f"{error.message}; without --tip the chain ends at '{machine.tool}', the end of the URDF's longest chain", error.where) from error
     if args.strict:
         check_strictly(calibration.identification)
     print_warnings(calibration.identification)

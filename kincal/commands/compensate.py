@@ -13,10 +13,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
 from pathlib import Path
 
-from kincal.commands import registry_from
-from kincal.commands.run import measurement_file
+from kincal.commands import JIT_HELP, registry_from
+from kincal.commands.fitting import add_fitting_arguments
+from kincal.commands.run import add_simulation_arguments, apply_overrides, measurement_file
 from kincal.compensation.calibrated_machine import calibrated_machine_outputs
 from kincal.compensation.nc_parameters import NC_MARKER, TABLE_MARKER, correction_table_text, nc_parameters_text
 from kincal.compensation.residual_error import compare_strategies
@@ -25,7 +27,7 @@ from kincal.compensation.trajectory_files import COMMANDS_MARKER, commands_text,
 from kincal.errors import CompensationError, ConfigError, PoseError
 from kincal.files.output_files import check_writable, write_all
 from kincal.identification.experiment import load_experiment
-from kincal.identification.pipeline import Identification, identify
+from kincal.identification.pipeline import Identification, check_strictly, identify
 from kincal.model.kinematics import Kinematics
 from kincal.report.results import RESULTS_MARKER, finite, results_document, results_text
 from kincal.report.units import parameter_display
@@ -66,12 +68,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="also write results.json and report.html of the identification and the compensation into DIR "
                         "(simulated experiments: every strategy's residual on the true machine, with a radial-error plot per circle)")
     parser.add_argument("--jit", action="store_true", default=None,
-                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+                        help=JIT_HELP)
+    parser.add_argument("--timings", action="store_true",
+                        help="print the seconds of every phase: identification, compensation, residual error, outputs, report and write; total")
+    add_simulation_arguments(parser)
+    add_fitting_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    experiment = load_experiment(args.experiment, registry_from(args))
+    started = time.perf_counter()
+    experiment = apply_overrides(load_experiment(args.experiment, registry_from(args)), args)
+    if args.cross_validate is None and not args.report:  # a report nothing here shows (an experiment.yaml of kincal 0.1 may ask for it)
+        experiment = dataclasses.replace(experiment, cross_validate=None)
     files = None
     if args.measurements is not None:
         experiment = dataclasses.replace(experiment, simulated=False, true_errors={})
@@ -94,7 +103,11 @@ def run(args: argparse.Namespace) -> int:
         if path is not None:
             check_writable(path, marker, error=CompensationError)
 
+    loaded = time.perf_counter()
     identification = identify(experiment, files, Kinematics(machine, jit=args.jit))
+    if args.strict:
+        check_strictly(identification)
+    lap = time.perf_counter()
     compensation = compensate(identification, args.strategy, args.extra)
     nc = NcModel(identification.kinematics, compensation)
     try:
@@ -103,6 +116,9 @@ def run(args: argparse.Namespace) -> int:
     except PoseError as error:
         raise type(error)(error.message, error.pose, error.sample, trajectory.where(error.sample)) from error
     commands = configurations[:, identification.kinematics.actuated_index]
+    # every phase of the command in the report's timings, not only the identification's
+    timings = {"load": loaded - started, **identification.timings}
+    timings["compensation"], lap = time.perf_counter() - lap, time.perf_counter()
 
     outputs = []
     nc_name = args.nc_parameters.name if args.nc_parameters else ""
@@ -122,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
         except PoseError as error:  # on the trajectory: its file and line
             raise type(error)(error.message, error.pose, error.sample, trajectory.where(error.sample) if ": trajectory: " in error.message
                               else error.where) from error
+        timings["residual_error"], lap = time.perf_counter() - lap, time.perf_counter()
     if args.plot:
         from kincal.report.plots import curves_for, radial_error_figure
 
@@ -130,15 +147,21 @@ def run(args: argparse.Namespace) -> int:
             raise CompensationError("--plot needs a circle set-up (a ball bar) in the experiment")
         circle = args.circle or circles[0]
         title = f"{machine.name}: radial error of the tool point on circle {circle}{_circle_text(experiment, circle)}"
-        outputs.append((args.plot, radial_error_figure(curves_for(results, circle), title), None))
+        plane = next(((e.setup.u, e.setup.v) for e in experiment.setups if e.label == circle and hasattr(e.setup, "u")), None)
+        outputs.append((args.plot, radial_error_figure(curves_for(results, circle), title, plane), None))
     folders: tuple[Path, ...] = ()
     if args.calibrated_machine:
         outputs += calibrated_machine_outputs(args.calibrated_machine, machine, identification.values(), note=f"identified from {args.experiment}")
         folders = (args.calibrated_machine,)
+    timings["outputs"], lap = time.perf_counter() - lap, time.perf_counter()  # the commands, table, plot and machine files computed
     if args.report:
+        identification.timings = timings
         outputs += report_outputs(args.report, identification, compensation, results)
         folders += (args.report,)
+        timings = {**timings, "report": time.perf_counter() - lap}
+        lap = time.perf_counter()
     write_all(outputs, folders, error=CompensationError)
+    timings["write"] = time.perf_counter() - lap
 
     print(f"strategy  {compensation.label}: {len(commands)} poses -> {args.out}")
     for i, p in enumerate(machine.parameters):
@@ -150,6 +173,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote     {path}")
     if results is not None and args.residuals:
         print_residuals(results)
+    if args.timings:
+        print("timings (s): " + ", ".join(f"{phase} {seconds:.3f}" for phase, seconds in timings.items())
+              + f"; total {time.perf_counter() - started:.3f}")
     return 0
 
 

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from kincal.commands import JIT_HELP
 from kincal.commands.show import open_machine
 from kincal.errors import ConfigError, UnknownNameError
 from kincal.files.units import parse_quantity
@@ -19,7 +20,8 @@ ROUNDING = 1e-12
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("eij", help="the 6 x n extended inverse Jacobian at one tool pose or joint configuration")
+    parser = subparsers.add_parser("eij", help="the 6 x n extended inverse Jacobian at one tool pose or joint configuration",
+        description="Print the 6 x n extended inverse Jacobian (tool twist per unit error, m and rad) at one tool pose (--pose) or joint configuration (--q); --json writes it with the configuration.")
     parser.add_argument("machine", help="a bundled machine name, or a machine YAML / URDF file")
     where = parser.add_mutually_exclusive_group(required=True)
     where.add_argument("--pose", nargs="+", type=float, metavar="V",
@@ -31,7 +33,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--tool", help="tool link, for a bare URDF")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--jit", action="store_true", default=None,
-                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+                        help=JIT_HELP)
     parser.set_defaults(func=run)
 
 
@@ -88,7 +90,17 @@ def run(args: argparse.Namespace) -> int:
           f"(|values| < {ROUNDING:g} shown as 0)")
     if args.q is None and not machine.loops:
         print(f"  configuration (rad, m): {' '.join(f'{name}={value:.6g}' for name, value in zip(machine.moving_joints, q[0]))}")
-    print(f"  {'#':>3}  {'error source':<24} {'unit':<4}" + "".join(f"{r:>11}" for r in rows))
-    for column, parameter in enumerate(machine.parameters):
-        print(f"  {parameter.index:>3}  {parameter.name:<24} {parameter.unit:<4}" + "".join(f"{v if abs(v) >= ROUNDING else 0.0:>11.4g}" for v in eij[:, column]))
+    print(eij_table(machine.parameters, eij, rows))
     return 0
+
+
+def eij_table(parameters: list, eij: np.ndarray, rows: tuple[str, ...]) -> str:
+    """The terminal table: index, name, unit, then one column per tool twist component; the name
+    and unit columns as wide as their longest entry, so that every column stays in line."""
+    name_width = max([len("error source"), *(len(p.name) for p in parameters)])
+    unit_width = max([len("unit"), *(len(p.unit) for p in parameters)])
+    lines = [f"  {'#':>3}  {'error source':<{name_width}} {'unit':<{unit_width}}" + "".join(f"{r:>11}" for r in rows)]
+    for column, parameter in enumerate(parameters):
+        values = "".join(f"{v if abs(v) >= ROUNDING else 0.0:>11.4g}" for v in eij[:, column])
+        lines.append(f"  {parameter.index:>3}  {parameter.name:<{name_width}} {parameter.unit:<{unit_width}}" + values)
+    return "\n".join(lines)

@@ -10,11 +10,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from kincal.commands import registry_from
+from kincal.commands import JIT_HELP, registry_from
 from kincal.commands.fitting import add_fitting_arguments, with_fitting
 from kincal.errors import ConfigError
 from kincal.files.measurement_csv import MARKER as MEASUREMENT_MARKER
-from kincal.files.output_files import Output, write_all
+from kincal.files.output_files import Output, check_replaceable_folder, write_all, written_by_kincal
+from kincal.files.paths import is_file
 from kincal.identification.experiment import Experiment, SetupEntry, load_experiment
 from kincal.identification.limits import MAX_GRID_NODES, MAX_READINGS, check_limits
 from kincal.identification.pipeline import HeldOut, Identification, check_strictly, identify
@@ -24,17 +25,24 @@ from kincal.report.results import RESULTS_MARKER, format_table, results_document
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("run", help="run an experiment: simulate or read measurements, identify, report")
+    parser = subparsers.add_parser("run", help="run an experiment: simulate or read measurements, identify, report",
+        description="Run an experiment: simulate its readings (simulation block) or read its measurement files, identify the error sources, print the identified values as the paper's Table 3 and, with --out, write results.json and report.html (docs/experiment-format.md).")
     add_common_arguments(parser)
-    parser.add_argument("--noise", help="override the simulation noise: none, datasheet, or a factor of the datasheet noise")
-    parser.add_argument("--seed", type=int, help="override the simulation's random seed")
+    add_simulation_arguments(parser)
     parser.set_defaults(func=run)
 
 
-def add_common_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments shared by ``run`` and ``identify``."""
+def add_simulation_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--noise`` and ``--seed``: overrides of a simulated experiment's noise (``run``, ``compensate``, ``predict``)."""
+    parser.add_argument("--noise", help="simulated experiments: override the simulation noise: none, datasheet, or a factor of the datasheet noise")
+    parser.add_argument("--seed", type=int, help="simulated experiments: override the seed of the simulated noise (simulation.seed)")
+
+
+def add_common_arguments(parser: argparse.ArgumentParser, simulates: bool = True) -> None:
+    """Arguments shared by ``run`` and ``identify`` (``simulates``: whether the command may simulate readings, as ``run`` does)."""
     parser.add_argument("experiment", type=Path, help="the experiment YAML file")
-    parser.add_argument("--out", type=Path, help="write results.json, report.html (and simulated measurement files) into this folder")
+    parser.add_argument("--out", type=Path, help="write results.json and report.html into this folder (an empty one, or kincal's)"
+                        + (", and for a simulated experiment its readings as measurements/<instrument>_<setup>.csv" if simulates else ""))
     parser.add_argument("--validate", type=Path, action="append", metavar="HELD_OUT_DIR",
                         help="held-out readings of the same set-ups in the same session, one <instrument>_<setup>.csv each: residual "
                              "before and after calibration; repeatable")
@@ -44,7 +52,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--eij", choices=("exact", "grid"), help="override how the EIJ is obtained")
     parser.add_argument("--timings", action="store_true", help="print how the wall time splits")
     parser.add_argument("--jit", action="store_true", default=None,
-                        help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
+                        help=JIT_HELP)
     parser.add_argument("--max-readings", type=int, metavar="N", help=f"allow up to N readings (default {MAX_READINGS:,}; docs/limits.md)")
     parser.add_argument("--max-grid-nodes", type=int, metavar="N", help=f"allow an EIJ grid of up to N nodes (default {MAX_GRID_NODES:,})")
     add_fitting_arguments(parser)
@@ -53,9 +61,10 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
 def apply_overrides(experiment: Experiment, args: argparse.Namespace) -> Experiment:
     """The experiment with the command line's overrides."""
     changes: dict[str, object] = {}
-    if args.eij == "exact":
+    eij = getattr(args, "eij", None)  # compensate and predict take the fitting and simulation overrides only
+    if eij == "exact":
         changes["eij_method"] = "exact"
-    elif args.eij == "grid":
+    elif eij == "grid":
         if not experiment.grid_shape:
             raise ConfigError("--eij grid needs 'eij.shape' in the experiment file", str(experiment.path))
         changes["eij_method"] = "grid"
@@ -103,8 +112,27 @@ def measurement_file(folder: Path, entry: SetupEntry) -> Path:
     return folder / f"{entry.instrument_label}_{entry.setup.label}.csv"
 
 
+def check_output_folder(folder: Path | None) -> None:
+    """Refuse an ``--out`` that exists and is neither empty nor kincal's output, before any work (as ``calibrate`` does).
+
+    Raises:
+        ConfigError: a file of that name exists, or a folder kincal did not write.
+    """
+    if folder is not None:
+        check_replaceable_folder(folder, is_results_folder, error=ConfigError, option="--out", writer="kincal")
+
+
+def is_results_folder(folder: Path) -> bool:
+    """Whether ``folder`` holds a kincal output: a ``results.json`` or a ``report.html`` kincal wrote (its marker line)."""
+    from kincal.report.html import REPORT_MARKER
+
+    return any(is_file(folder / name) and written_by_kincal(folder / name, marker)
+               for name, marker in (("results.json", RESULTS_MARKER), ("report.html", REPORT_MARKER)))
+
+
 def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
+    check_output_folder(args.out)
     experiment = apply_overrides(load_experiment(args.experiment, registry_from(args)), args)
     note_large_work(experiment)
     loaded = time.perf_counter()

@@ -540,7 +540,7 @@ def choose_parameters(
     full_options = replace(options, parameters="full")
     full = fit(model, observed, sigma, full_options, matrix=matrix, nominal=nominal, hints=hints, choose_tolerance=select_tolerance)
     kept = len(full.kept)
-    rule = f"{len(observed)} readings for {kept} parameters of the full geometry"
+    rule = f"{len(observed)} readings for the {kept} parameters of the full geometry"
     if len(observed) >= AUTO_READINGS_PER_PARAMETER * kept:
         return full_options, ModelChoice(f"{rule}, at least {AUTO_READINGS_PER_PARAMETER} each", PARAMETER_SET_LABELS["full"]), full
     exclude = None if options.loss == "linear" or full.inliers.all() else ~full.inliers
