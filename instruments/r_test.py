@@ -35,11 +35,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from kincal.errors import ConfigError
-from kincal.model.parameters import Parameter
-from kincal.plugin.hookspecs import hookimpl
-from kincal.plugin.instrument import Instrument, Option
-from kincal.plugin.sphere_setup import SphereSetup, parse_sphere_setup, sphere_offset, sphere_poses
+from kincal.plugin import ConfigError, Instrument, Option, Parameter, SphereSetup, hookimpl, parse_sphere_setup, sphere_offset, sphere_poses
 
 CORNER = math.acos(1.0 / math.sqrt(3.0))
 """54.74 deg: the angle of a cube's edge from its diagonal (the spindle axis)."""

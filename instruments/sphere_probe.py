@@ -31,10 +31,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from kincal.model.parameters import Parameter
-from kincal.plugin.hookspecs import hookimpl
-from kincal.plugin.instrument import Instrument, Option
-from kincal.plugin.sphere_setup import SphereSetup, parse_sphere_setup, sphere_offset, sphere_poses
+from kincal.plugin import Instrument, Option, Parameter, SphereSetup, hookimpl, parse_sphere_setup, sphere_offset, sphere_poses
 
 
 class SphereProbe(Instrument[SphereSetup]):

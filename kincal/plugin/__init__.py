@@ -38,6 +38,11 @@ _LAZY = {
     "ErrorFunctionBasis": "kincal.model.basis",
     "JointMeasurements": "kincal.files.joint_csv",
     "register_target": "kincal.plugin.registration",
+    # a sphere on the table read from the spindle (R-test, sphere probe)
+    "SphereSetup": "kincal.plugin.sphere_setup",
+    "parse_sphere_setup": "kincal.plugin.sphere_setup",
+    "sphere_offset": "kincal.plugin.sphere_setup",
+    "sphere_poses": "kincal.plugin.sphere_setup",
     # rotations for measurement equations (CasADi and numpy)
     "rot_x": "kincal.model.spatial",
     "rot_y": "kincal.model.spatial",
