@@ -85,6 +85,7 @@ def test_a_new_session_is_scored_with_the_instrument_registered_again(two_sessio
     assert other_as_same.evaluation.after["rms"] > 0.5  # the tracker moved by metres: meaningless in the training's frame
     assert 0.7 * FLOOR < other.evaluation.after["rms"] < 1.3 * FLOOR  # the machine is right; only the frames moved
     assert other.evaluation.before["rms"] > 20 * FLOOR  # registration alone (nominal arm) is far worse on session 2 too
+    assert 0.58 <= same.evaluation.coverage <= 0.80 and 0.58 <= other.evaluation.coverage <= 0.85  # 120 coordinates each: about 0.68
     names = {calibration.identification.experiment.parameters[j].name for j in other.registered}
     assert {"mocap_instrument_x", "mocap_instrument_rz", "mocap_target_x"} <= names and not same.registered
     assert any("--validate-new-session" in w and "times the training residual" in w for w in calibration.identification.warnings)

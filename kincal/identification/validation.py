@@ -128,15 +128,14 @@ def prediction_variance(parameter_variance: np.ndarray, sigma: np.ndarray, unexp
     ``v_i = (M_k C M_k^T)_ii`` the parameters' part, ``σ_i`` the stated noise and ``s``, ``s_cv``
     of :class:`UnexplainedScale`:
 
-        σ_pred,i^2 = max(v_i + (s σ_i)^2,  (s_cv σ_i)^2)
+        σ_pred,i^2 = v_i + (max(s, s_cv) σ_i)^2
 
-    the second term, where cross-validation ran, being the error actually met on left-out
-    readings (it holds the parameters' error of the smaller fits too).
+    ``s_cv``, where cross-validation ran, being the scale of the error actually met on left-out
+    readings: on real data what the model lacks is larger at postures the fit did not see than
+    the training residual says.
     """
-    variance = parameter_variance + (unexplained.residual_ratio * sigma) ** 2
-    if unexplained.cross_validated is not None:
-        variance = np.maximum(variance, (unexplained.cross_validated * sigma) ** 2)
-    return variance
+    ratio = unexplained.residual_ratio if unexplained.cross_validated is None else max(unexplained.residual_ratio, unexplained.cross_validated)
+    return parameter_variance + (ratio * sigma) ** 2
 
 
 def reading_sigma(
@@ -146,6 +145,31 @@ def reading_sigma(
     columns = list(columns)
     _, matrix = model.evaluate(values, with_matrix=True, columns=columns)
     return np.sqrt(prediction_variance(np.einsum("ij,jk,ik->i", matrix, covariance, matrix), sigma, unexplained))
+
+
+def registered_reading_sigma(
+    model: MeasurementModel, values: np.ndarray, machine: Sequence[int], registered: Sequence[int], covariance: np.ndarray,
+    sigma: np.ndarray, unexplained: UnexplainedScale,
+) -> np.ndarray:
+    """Per reading, ``σ_pred,i`` of a new session, whose instrument was registered on the same readings (SI).
+
+    The registration absorbs what its columns can of every error: with ``J_I = W M_I`` the
+    registered columns and ``Q = I - J_I (J_I^T J_I)^-1 J_I^T``, the residual left is ``Q W`` of the
+    error before it, so the machine parameters' part is ``diag(Q J_m C J_m^T Q)`` (``J_m = W M_m``,
+    ``C`` their covariance) and the unexplained part ``diag(Q) (max(s, s_cv))^2`` (about ``(n - k) / n``
+    of it), both times ``σ_i^2``.
+    """
+    machine, registered = list(machine), list(registered)
+    _, matrix = model.evaluate(values, with_matrix=True, columns=machine + registered)
+    weighted = matrix / sigma[:, None]
+    u, singular, _ = np.linalg.svd(weighted[:, len(machine):], full_matrices=False)
+    basis = u[:, singular > singular[0] * 1e-12] if singular.size else u[:, :0]
+    machine_part = weighted[:, : len(machine)]
+    projected = machine_part - basis @ (basis.T @ machine_part)
+    parameter_variance = np.einsum("ij,jk,ik->i", projected, covariance, projected)
+    kept_share = 1.0 - np.sum(basis**2, axis=1)  # diag(Q)
+    ratio = unexplained.residual_ratio if unexplained.cross_validated is None else max(unexplained.residual_ratio, unexplained.cross_validated)
+    return np.sqrt(np.clip(parameter_variance + kept_share * ratio**2, 0.0, None)) * sigma
 
 
 def sample_sigma(model: MeasurementModel, per_reading: np.ndarray) -> np.ndarray:
@@ -172,7 +196,8 @@ def score_held_out(
     ``session = same``: the training's registration (``before`` and ``after`` as identified).
     ``session = new``: the instrument registered again on these readings alone
     (:func:`~kincal.identification.fit.fit_registration`), the machine nominal (before) and as
-    calibrated (after); the predicted sigma then carries the machine's parameters only.
+    calibrated (after); the predicted sigma then carries the machine's parameters only, less what
+    the new registration absorbs (:func:`registered_reading_sigma`).
 
     Returns:
         The evaluation, and the instrument columns registered again (new session; else empty).
@@ -186,7 +211,10 @@ def score_held_out(
         machine = [i for i, j in enumerate(kept) if j < model.n_machine]
         kept, covariance = [kept[i] for i in machine], covariance[np.ix_(machine, machine)]
     evaluation = evaluate(model, observed, before, after)
-    per_reading = reading_sigma(model, after, kept, covariance, sigma, unexplained)
+    if registered:
+        per_reading = registered_reading_sigma(model, after, kept, registered, covariance, sigma, unexplained)
+    else:
+        per_reading = reading_sigma(model, after, kept, covariance, sigma, unexplained)
     lengths = model.row_kind == "length"
     coverage = float(np.mean(np.abs(evaluation.residual_after[lengths]) <= per_reading[lengths])) if lengths.any() else None
     return replace(evaluation, prediction_sigma=sample_sigma(model, per_reading), coverage=coverage), registered
