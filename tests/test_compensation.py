@@ -233,9 +233,12 @@ def test_strategy_b_fits_only_nc_parameters(paper):
     assert all(machine.parameters[j].nc for j in restricted.pruning.kept)
     free = identify_nc_subset(paper, free_instrument_errors=True)
     assert any(j >= n_machine for j in free.pruning.kept)
-    # fitted freely, the ball bar's own ES absorb a translation that the NC then wrongly applies
-    held, loose = (compare_strategies(paper, strategies=["B"], free_instrument_errors=f)[0] for f in (False, True))
+    # fitted freely, the ball bar's own ES absorb a translation that the NC then wrongly applies (raw values)
+    held, loose = (compare_strategies(paper, strategies=["B"], free_instrument_errors=f, shrink=False)[0] for f in (False, True))
     assert loose.circles[YZ].peak_to_valley > 10 * held.circles[YZ].peak_to_valley
+    # the posterior mean leaves out the ill-determined translation: the free fit is then as good as the held one
+    held, loose = (compare_strategies(paper, strategies=["B"], free_instrument_errors=f)[0] for f in (False, True))
+    assert loose.circles[YZ].peak_to_valley < 1.1 * held.circles[YZ].peak_to_valley
     assert strategy_b(paper, restricted).fit is restricted
 
 
@@ -538,7 +541,10 @@ def test_a_bare_urdf_nc_holds_every_default_error_source(arm6r, arm_identified):
     assert c.strategy == "C" and c.extra == () and c.label == "C (= A: no extra ES)"
     assert np.array_equal(a.nc_values, c.nc_values)
     n = len(machine.parameters)
-    assert np.array_equal(a.nc_values, identification.values()[:n])  # A folds in every identified machine ES
+    assert np.array_equal(compensate(identification, "A", shrink=False).nc_values, identification.values()[:n])  # every identified machine ES
+    # noise-free, the posterior mean differs from the raw values by round-off only (values of 1e-17 m are left out)
+    assert np.abs(a.nc_values - identification.values()[:n]).max() < 1e-9 * np.abs(identification.values()[:n]).max()
+    assert np.count_nonzero(np.abs(a.nc_values) > 1e-9) == np.count_nonzero(np.abs(identification.values()[:n]) > 1e-9) > 0
 
 
 @pytest.mark.parametrize("strategy", ["A", "C"])

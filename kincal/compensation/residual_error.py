@@ -12,7 +12,9 @@ simulated exactly, :func:`kincal.compensation.strategies.machine_motion`) and re
   without one (a bare URDF), the nominal tool poses at joint values drawn uniformly within the
   joint limits (:func:`validation_targets`);
 - optionally the tool pose error on the user's own targets (a trajectory of tool poses or of
-  joint targets, :class:`kincal.compensation.trajectory_files.Targets`).
+  joint targets, :class:`kincal.compensation.trajectory_files.Targets`);
+- beside the simulated validation RMS, the one the identification alone predicts
+  (:mod:`kincal.compensation.expected_residual`).
 
 Units: SI (m, rad).
 """
@@ -24,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kincal.compensation.expected_residual import ExpectedResidual, expected_residual, validation_eij
+from kincal.compensation.shrinkage import shrink as posterior_of
 from kincal.compensation.strategies import (
     STRATEGIES,
     Compensation,
@@ -109,6 +113,7 @@ class StrategyResidual:
             command rotations cannot correct).
         validation: (N,) tool position error ``|p_actual - p_target|`` on the validation poses, m.
         targets: the tool pose error on the caller's targets (a trajectory), when given.
+        predicted: the validation RMS the identification predicts (no true machine needed), when computed.
     """
 
     compensation: Compensation
@@ -116,6 +121,7 @@ class StrategyResidual:
     setups: dict[str, SetupResidual]
     validation: np.ndarray
     targets: PoseResidual | None = None
+    predicted: ExpectedResidual | None = None
 
     @property
     def validation_rms(self) -> float:
@@ -284,6 +290,7 @@ def setup_residuals(nc: NcModel, identification: Identification, e_true: np.ndar
 def compare_strategies(
     identification: Identification, strategies: Sequence[str] = STRATEGIES, extra: Sequence[str] | None = None,
     validation: int = 200, seed: int = 20240501, free_instrument_errors: bool = False, targets: Targets | None = None,
+    shrink: bool = True,
 ) -> list[StrategyResidual]:
     """Each strategy's residual on the experiment's circles and set-ups, on random validation poses, and on ``targets``.
 
@@ -300,21 +307,26 @@ def compare_strategies(
         free_instrument_errors: B refits the instrument ES too (see :func:`kincal.compensation.strategies.identify_nc_subset`).
         targets: the caller's own targets (a trajectory's :meth:`~kincal.compensation.trajectory_files.Trajectory.targets`),
             whose tool pose error is reported too.
+        shrink: the strategies write the posterior mean of their fit (default), else its raw
+            values (:func:`kincal.compensation.strategies.written_values`). The prediction
+            always uses the full identification's posterior.
 
     Raises:
         CompensationError: measured data (no true machine), or a bad strategy or extra ES.
     """
     e_true = true_machine_errors(identification)
     checks = validation_targets(identification.kinematics, validation, seed)
+    posterior, eij = posterior_of(identification), validation_eij(identification.kinematics, checks)
     results = []
     for strategy in strategies:
         if strategy == "B":
-            compensation = strategy_b(identification, identify_nc_subset(identification, free_instrument_errors))
+            compensation = strategy_b(identification, identify_nc_subset(identification, free_instrument_errors), shrink)
         else:
-            compensation = compensate(identification, strategy, extra if strategy == "C" else None)
+            compensation = compensate(identification, strategy, extra if strategy == "C" else None, shrink)
         nc = NcModel(identification.kinematics, compensation)
         results.append(StrategyResidual(
             compensation, circle_residuals(nc, identification, e_true), setup_residuals(nc, identification, e_true),
             position_errors(nc, checks.poses, e_true, checks.guess), pose_errors(nc, targets, e_true) if targets is not None else None,
+            expected_residual(posterior, compensation, eij),
         ))
     return results

@@ -38,6 +38,13 @@ tool pose ``T(q; e_true)``.
   applied before its own inverse kinematics, as a function (:meth:`NcModel.correction`,
   :meth:`NcModel.correction_function`) or a table (:func:`correction_table`).
 
+**The values written** are not the raw least-squares values: each strategy writes the posterior
+mean of its fit under a prior fitted to the data (:mod:`kincal.compensation.shrinkage`; a value
+the data do not tell from zero is left out, the others shrunk by what their sigma says), or,
+after a fit with ``prior: tolerance``, the fit's values, which already are posterior means.
+``shrink=False`` writes the raw values (the comparison of ``benchmarks/bench_shrinkage.py``).
+What the NC is predicted to leave is :mod:`kincal.compensation.expected_residual`'s.
+
 What each strategy leaves of the error on the true machine is :mod:`kincal.compensation.residual_error`'s.
 File formats: the NC parameter YAML and the correction table in :mod:`kincal.compensation.nc_parameters`, the
 trajectory and command CSV in :mod:`kincal.compensation.trajectory_files`, the calibrated machine in
@@ -54,6 +61,7 @@ import casadi as ca
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from kincal.compensation.shrinkage import Shrinkage, shrink as posterior_of
 from kincal.errors import CompensationError, ConfigError, UnknownNameError
 from kincal.identification.least_squares import Estimate, refine_nonlinear, solve_linear
 from kincal.identification.pipeline import Identification
@@ -103,6 +111,8 @@ class Compensation:
         extra: positions in ``e`` of the ES compensated by the extended inverse kinematics (C only).
         extra_values: (n_e,) their values, zero elsewhere.
         fit: the identification the values come from (``B``: the restricted one), when known.
+        shrinkage: how the written values were taken from the fit (raw value, sigma, value
+            written and why, per kept parameter), when known.
     """
 
     machine: Machine
@@ -111,6 +121,7 @@ class Compensation:
     extra: tuple[int, ...] = ()
     extra_values: np.ndarray | None = None
     fit: Identification | None = field(default=None, repr=False)
+    shrinkage: Shrinkage | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         n_e = len(self.machine.parameters)
@@ -334,14 +345,25 @@ def uncompensated(machine: Machine) -> Compensation:
     return Compensation(machine, "none", np.zeros(len(machine.parameters)))
 
 
-def strategy_a(identification: Identification) -> Compensation:
-    """A: the full identification's values of the nc parameters (the others are dropped)."""
+def written_values(identification: Identification, shrink: bool = True, rule: str | None = None) -> tuple[np.ndarray, Shrinkage]:
+    """The full parameter vector a strategy takes its values from, and the record of how.
+
+    ``shrink``: the posterior mean (:func:`kincal.compensation.shrinkage.shrink`, ``rule`` as
+    there), else the fit's raw values.
+    """
+    shrinkage = posterior_of(identification, rule if shrink else "raw")
+    return shrinkage.values(identification.matrix.shape[1]), shrinkage
+
+
+def strategy_a(identification: Identification, shrink: bool = True) -> Compensation:
+    """A: the full identification's values of the nc parameters (the others are dropped); ``shrink``: :func:`written_values`."""
     machine = identification.experiment.machine
-    values = identification.values()[: len(machine.parameters)]
+    values, shrinkage = written_values(identification, shrink)
+    values = values[: len(machine.parameters)]
     nc = np.zeros_like(values)
     index = nc_indices(machine)
     nc[index] = values[index]
-    return Compensation(machine, "A", nc, fit=identification)
+    return Compensation(machine, "A", nc, fit=identification, shrinkage=shrinkage)
 
 
 def identify_nc_subset(identification: Identification, free_instrument_errors: bool = False) -> Identification:
@@ -406,12 +428,16 @@ def identify_nc_subset(identification: Identification, free_instrument_errors: b
     return dataclasses.replace(identification, pruning=restricted, linear=linear, final=final)
 
 
-def strategy_b(identification: Identification, restricted: Identification | None = None) -> Compensation:
-    """B: the nc parameters of an identification restricted to them (:func:`identify_nc_subset`)."""
+def strategy_b(identification: Identification, restricted: Identification | None = None, shrink: bool = True) -> Compensation:
+    """B: the nc parameters of an identification restricted to them (:func:`identify_nc_subset`).
+
+    ``shrink``: the posterior mean of the restricted fit, which is a plain least-squares fit
+    (never a MAP one), under the prior fitted to it (:func:`written_values`).
+    """
     restricted = restricted or identify_nc_subset(identification)
     machine = identification.experiment.machine
-    values = restricted.values()[: len(machine.parameters)]
-    return Compensation(machine, "B", values, fit=restricted)
+    values, shrinkage = written_values(restricted, shrink, "relevance")
+    return Compensation(machine, "B", values[: len(machine.parameters)], fit=restricted, shrinkage=shrinkage)
 
 
 def default_extra(identification: Identification) -> tuple[str, ...]:
@@ -424,7 +450,7 @@ def default_extra(identification: Identification) -> tuple[str, ...]:
     return tuple(machine.parameters[j].name for j in identification.pruning.kept if j < n_machine and not machine.parameters[j].nc)
 
 
-def strategy_c(identification: Identification, extra: Sequence[str] | None = None) -> Compensation:
+def strategy_c(identification: Identification, extra: Sequence[str] | None = None, shrink: bool = True) -> Compensation:
     """C: A's nc parameters plus the extended inverse kinematics for the ``extra`` ES (identified values).
 
     With no extra ES (none given, and :func:`default_extra` finds none: every identified machine
@@ -435,6 +461,7 @@ def strategy_c(identification: Identification, extra: Sequence[str] | None = Non
         identification: the full identification.
         extra: names of the ES to compensate by linearisation (default: :func:`default_extra`;
             the paper uses its torsion ``back_torsion`` alone).
+        shrink: :func:`written_values` (the nc and the extra values alike).
 
     Raises:
         UnknownNameError: an extra name the machine does not have.
@@ -443,9 +470,9 @@ def strategy_c(identification: Identification, extra: Sequence[str] | None = Non
     """
     machine = identification.experiment.machine
     names = tuple(extra) if extra is not None else default_extra(identification)
-    a = strategy_a(identification)
+    a = strategy_a(identification, shrink)
     if not names:
-        return Compensation(machine, "C", a.nc_values, fit=identification)
+        return Compensation(machine, "C", a.nc_values, fit=identification, shrinkage=a.shrinkage)
     index = resolve_extra(machine, names)
     reasons = {s.parameter: f"{s.status}: {s.reason}" for s in identification.pruning.steps}
     for i in index:
@@ -454,14 +481,17 @@ def strategy_c(identification: Identification, extra: Sequence[str] | None = Non
                 f"extra error source '{machine.parameters[i].name}' was not identified ({reasons.get(i, 'pruned')}); "
                 "its value is unknown, choose an identified one"
             )
-    values = identification.values()[: len(machine.parameters)]
+    values = a.shrinkage.values(identification.matrix.shape[1])[: len(machine.parameters)]
     extra_values = np.zeros_like(values)
     extra_values[list(index)] = values[list(index)]
-    return Compensation(machine, "C", a.nc_values, index, extra_values, fit=identification)
+    return Compensation(machine, "C", a.nc_values, index, extra_values, fit=identification, shrinkage=a.shrinkage)
 
 
-def compensate(identification: Identification, strategy: str, extra: Sequence[str] | None = None) -> Compensation:
+def compensate(identification: Identification, strategy: str, extra: Sequence[str] | None = None, shrink: bool = True) -> Compensation:
     """The compensation of one strategy (``none``, ``A``, ``B`` or ``C``) from a full identification.
+
+    ``shrink`` (default): the values written are the posterior mean of the fit
+    (:func:`written_values`); False: the raw least-squares values.
 
     Raises:
         CompensationError: an unknown strategy (the strategies are listed), or ``extra`` given
@@ -474,10 +504,10 @@ def compensate(identification: Identification, strategy: str, extra: Sequence[st
     if strategy == "none":
         return uncompensated(identification.experiment.machine)
     if strategy == "A":
-        return strategy_a(identification)
+        return strategy_a(identification, shrink)
     if strategy == "B":
-        return strategy_b(identification)
-    return strategy_c(identification, extra)
+        return strategy_b(identification, shrink=shrink)
+    return strategy_c(identification, extra, shrink)
 
 
 # ----------------------------------------------------------------------------------- correction table
