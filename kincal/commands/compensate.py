@@ -5,6 +5,9 @@ and turns each target of the trajectory (a tool pose, or joint values whose nomi
 the target) into the actuator commands that NC sends. Optionally
 writes the NC parameter file, strategy C's correction table, the calibrated machine, and, for a
 simulated experiment, prints every strategy's residual error and plots the radial error on a circle.
+The NC is given the posterior mean of the identification (``kincal.compensation.shrinkage``), and
+a strategy predicted to leave more than no compensation on the validation poses is refused
+unless ``--force`` (``kincal.compensation.expected_residual``).
 Every output is computed first and written atomically; on an error nothing is written.
 """
 
@@ -15,12 +18,16 @@ import dataclasses
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from kincal.commands import registry_from
 from kincal.commands.run import measurement_file
 from kincal.compensation.calibrated_machine import calibrated_machine_outputs
+from kincal.compensation.expected_residual import ExpectedResidual, predict, refuse_worse_than_none, validation_eij
 from kincal.compensation.nc_parameters import NC_MARKER, TABLE_MARKER, correction_table_text, nc_parameters_text
-from kincal.compensation.residual_error import compare_strategies
-from kincal.compensation.strategies import STRATEGIES, Compensation, NcModel, compensate, correction_table
+from kincal.compensation.residual_error import compare_strategies, validation_targets
+from kincal.compensation.shrinkage import shrink
+from kincal.compensation.strategies import STRATEGIES, Compensation, NcModel, compensate, correction_table, uncompensated
 from kincal.compensation.trajectory_files import COMMANDS_MARKER, commands_text, read_trajectory
 from kincal.errors import CompensationError, ConfigError, PoseError
 from kincal.files.output_files import check_writable, write_all
@@ -65,6 +72,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--report", type=Path, metavar="DIR",
                         help="also write results.json and report.html of the identification and the compensation into DIR "
                         "(simulated experiments: every strategy's residual on the true machine, with a radial-error plot per circle)")
+    parser.add_argument("--no-shrink", dest="shrink", action="store_false",
+                        help="give the NC the raw least-squares values instead of their posterior mean (docs/compensation.md)")
+    parser.add_argument("--force", action="store_true",
+                        help="write the outputs even when the strategy is predicted to leave more than no compensation on the validation poses")
     parser.add_argument("--jit", action="store_true", default=None,
                         help="compile the kinematics to C with the system compiler (cached on disk); by default only batches of 2,000+ poses are")
     parser.set_defaults(func=run)
@@ -95,7 +106,13 @@ def run(args: argparse.Namespace) -> int:
             check_writable(path, marker, error=CompensationError)
 
     identification = identify(experiment, files, Kinematics(machine, jit=args.jit))
-    compensation = compensate(identification, args.strategy, args.extra)
+    compensation = compensate(identification, args.strategy, args.extra, args.shrink)
+    posterior, checks = shrink(identification), validation_targets(identification.kinematics)
+    eij = validation_eij(identification.kinematics, checks)
+    predicted = predict(identification, compensation, checks, posterior, eij)
+    predicted_none = predict(identification, uncompensated(machine), checks, posterior, eij)
+    if not args.force:
+        refuse_worse_than_none(compensation, predicted, predicted_none, "nothing written; --force writes it anyway")
     nc = NcModel(identification.kinematics, compensation)
     try:
         targets = trajectory.targets(identification.kinematics)
@@ -117,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
         outputs.append((args.nc_parameters, text, NC_MARKER))
     results = None
     if args.residuals or args.plot or (args.report and experiment.simulated):
-        results = compare_strategies(identification, extra=args.extra, targets=targets)
+        results = compare_strategies(identification, extra=args.extra, targets=targets, shrink=args.shrink)
     if args.plot:
         from kincal.report.plots import curves_for, radial_error_figure
 
@@ -132,16 +149,14 @@ def run(args: argparse.Namespace) -> int:
         outputs += calibrated_machine_outputs(args.calibrated_machine, machine, identification.values(), note=f"identified from {args.experiment}")
         folders = (args.calibrated_machine,)
     if args.report:
-        outputs += report_outputs(args.report, identification, compensation, results)
+        outputs += report_outputs(args.report, identification, compensation, results, predicted)
         folders += (args.report,)
     write_all(outputs, folders, error=CompensationError)
 
     print(f"strategy  {compensation.label}: {len(commands)} poses -> {args.out}")
-    for i, p in enumerate(machine.parameters):
-        if compensation.nc_values[i] != 0.0 or i in compensation.extra:
-            scale, unit = parameter_display(p)
-            role = "extended" if i in compensation.extra else "nc"
-            print(f"  {p.index:>3}  {p.name:<24} {(compensation.nc_values[i] + compensation.extra_values[i]) * scale:>12.4g} {unit:<6}  {role}")
+    print_parameters(compensation)
+    print(f"predicted validation rms {predicted.rms * 1e6:.3g} ± {predicted.sigma * 1e6:.2g} µm (none: {predicted_none.rms * 1e6:.3g} µm)"
+          f"{'  WORSE than none, written with --force' if compensation.strategy != 'none' and predicted.rms > predicted_none.rms else ''}")
     for path, _, _ in outputs[1:]:
         print(f"wrote     {path}")
     if results is not None and args.residuals:
@@ -149,26 +164,49 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def report_outputs(folder: Path, identification: Identification, compensation: Compensation, results: list | None) -> list:
+def print_parameters(compensation: Compensation) -> None:
+    """What the NC is given, per parameter the strategy writes: the raw value ± sigma, the value written and why."""
+    machine = compensation.machine
+    shrinkage = compensation.shrinkage
+    written = set(np.flatnonzero(compensation.nc_values)) | set(compensation.extra)
+    if shrinkage is not None:
+        written |= {e.column for e in shrinkage.entries if e.column < len(machine.parameters) and (machine.parameters[e.column].nc or e.column in compensation.extra)}
+    if not written:
+        return
+    print(f"  {'ES':>3}  {'name':<24} {'raw':>11} {'± sigma':>10} {'written':>11} {'unit':<6} role      why")
+    for i in sorted(written):
+        p = machine.parameters[i]
+        scale, unit = parameter_display(p)
+        role = "extended" if i in compensation.extra else "nc"
+        entry = shrinkage.entry(i) if shrinkage is not None else None
+        raw = f"{entry.raw * scale:>11.4g} {entry.sigma * scale:>10.3g}" if entry else f"{'':>11} {'':>10}"
+        why = entry.reason if entry else ("not identified" if shrinkage is not None else "")
+        print(f"  {p.index:>3}  {p.name:<24} {raw} {(compensation.nc_values[i] + compensation.extra_values[i]) * scale:>11.4g} {unit:<6} {role:<9} {why}")
+
+
+def report_outputs(folder: Path, identification: Identification, compensation: Compensation, results: list | None,
+                   predicted: ExpectedResidual | None = None) -> list:
     """``results.json`` (command ``compensate``, with its ``compensation`` section) and ``report.html`` in ``folder``."""
     from kincal.report.compensation_results import compensation_section
     from kincal.report.html import REPORT_MARKER, report_html
 
     document = results_document(identification, "compensate")
-    document["compensation"] = finite(compensation_section(compensation, identification.experiment.machine.parameters, results))
+    document["compensation"] = finite(compensation_section(compensation, identification.experiment.machine.parameters, results, predicted))
     return [(folder / "results.json", results_text(document), RESULTS_MARKER), (folder / "report.html", report_html(document), REPORT_MARKER)]
 
 
 def print_residuals(results: list) -> None:
     """The residual table, µm: radial error on each circle (p-v / rms), validation position error (rms / max),
+    the validation rms predicted from the identification (± its sigma),
     and on the trajectory the position error (rms / max) and the largest rotation error (µrad)."""
     circles = list(results[0].circles)
     header = "".join(f"{c + ' p-v/rms':>22}" for c in circles)
-    header += f"{'validation rms/max':>22}" + (f"{'trajectory rms/max':>22}{'rot max µrad':>14}" if results[0].targets is not None else "")
+    header += f"{'validation rms/max':>22}{'predicted rms':>20}" + (f"{'trajectory rms/max':>22}{'rot max µrad':>14}" if results[0].targets is not None else "")
     print(f"\nresidual error (µm), tool point, true machine\n  {'strategy':<28}{header}")
     for result in results:
         cells = "".join(f"{r.peak_to_valley * 1e6:>13.3f} /{r.rms * 1e6:>7.3f}" for r in result.circles.values())
         cells += f"{result.validation_rms * 1e6:>13.3f} /{result.validation_max * 1e6:>7.3f}"
+        cells += f"{result.predicted.rms * 1e6:>12.3f} ±{result.predicted.sigma * 1e6:>6.3f}" if result.predicted is not None else f"{'':>20}"
         if result.targets is not None:
             t = result.targets
             cells += f"{t.position_rms * 1e6:>13.3f} /{t.position_max * 1e6:>7.3f}{t.rotation_max * 1e6:>14.3f}"

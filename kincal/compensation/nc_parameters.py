@@ -73,6 +73,7 @@ def nc_parameters_text(compensation: Compensation, source: str = "", table: str 
             lines.append(
                 f"  - {{name: {yaml_scalar(p.name)}, index: {p.index}, unit: {p.unit}, value: {exact_number(compensation.nc_values[i])}}}"
             )
+            lines += _shrinkage_comment(compensation, i)
     if compensation.extra:
         lines += [
             "extended:                  # strategy C: the extended inverse kinematics",
@@ -84,9 +85,19 @@ def nc_parameters_text(compensation: Compensation, source: str = "", table: str 
             lines.append(
                 f"    - {{name: {yaml_scalar(p.name)}, index: {p.index}, unit: {p.unit}, value: {exact_number(compensation.extra_values[i])}}}"
             )
+            lines += _shrinkage_comment(compensation, i, "    ")
         if table:
             lines.append(f"  table: {yaml_scalar(table)}")
     return "\n".join(lines) + "\n"
+
+
+def _shrinkage_comment(compensation: Compensation, column: int, indent: str = "  ") -> list[str]:
+    """``# identified -2.88e-05 ± 3.19e-05 m: left out: ...`` under a parameter that the fit estimated (docs/compensation.md)."""
+    entry = compensation.shrinkage.entry(column) if compensation.shrinkage is not None else None
+    if entry is None:
+        return []
+    unit = compensation.machine.parameters[column].unit
+    return [f"{indent}  # identified {entry.raw:.6g} ± {entry.sigma:.3g} {unit}: {entry.reason}"]
 
 
 def write_nc_parameters(path: Path, compensation: Compensation, source: str = "", table: str | None = None) -> None:

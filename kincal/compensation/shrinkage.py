@@ -233,19 +233,21 @@ def relevance_posterior(values: np.ndarray, covariance: np.ndarray, prior_varian
 def _reason(raw: float, sigma: float, written: float, prior_variance: float | None, rule: str) -> str:
     ratio = abs(raw) / sigma if sigma > 0.0 else float("inf")
     if rule == "tolerance prior":
-        return f"already a posterior mean (prior: tolerance): written as estimated, |v| = {ratio:.3g} σ"
+        return f"already a posterior mean (prior: tolerance): written as estimated (|v| = {ratio:.3g} σ)"
     if rule == "raw":
-        return f"least-squares value written as estimated, |v| = {ratio:.3g} σ"
-    if prior_variance == 0.0:
-        return f"left out: the data do not tell it from 0 (|v| = {ratio:.3g} σ; best prior variance 0)"
+        return f"least-squares value written as estimated (|v| = {ratio:.3g} σ)"
     if sigma == 0.0:
         return "kept: exact fit (zero sigma)"
+    if prior_variance == 0.0:
+        return f"left out: not told from 0 (|v| = {ratio:.3g} σ)"
     if prior_variance == np.inf:
         return f"kept: determined (|v| = {ratio:.3g} σ)"
     change = (written - raw) / raw if raw else 0.0
     if abs(change) < SHRUNK_BY:
-        return f"kept: |v| = {ratio:.3g} σ"
-    return f"shrunk by {-change * 100:.3g} % (|v| = {ratio:.3g} σ; prior sd {np.sqrt(prior_variance):.3g} fitted to the data)"
+        return f"kept (|v| = {ratio:.3g} σ)"
+    if change < 0.0 and written * raw >= 0.0:
+        return f"shrunk by {-change * 100:.3g} % (|v| = {ratio:.3g} σ)"
+    return f"moved by {change * 100:+.3g} % with the ES left out, which it is correlated with (|v| = {ratio:.3g} σ)"
 
 
 def posterior(
