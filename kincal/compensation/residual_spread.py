@@ -4,7 +4,8 @@ For each of the first ``runs`` successful runs of a :class:`~kincal.planning.mon
 (a subsample: one comparison costs about half a second, a run's identification microseconds),
 the run's readings are simulated again from its seed, identified as the Monte Carlo identified
 them (:func:`kincal.identification.least_squares.solve_linear` on the shared ``M``, or the
-pipeline's fit), and every strategy's NC drives that run's true machine
+pipeline's fit), and every strategy's NC (given the posterior mean of that run's fit,
+:mod:`kincal.compensation.shrinkage`) drives that run's true machine
 (:func:`kincal.compensation.residual_error.compare_strategies`): the tool position error on the
 validation poses, and an ideal ball bar's radial error on each circle of the experiment.
 Reported per strategy: each run's validation RMS and maximum and each circle's peak-to-valley,
@@ -83,13 +84,15 @@ def run_identification(montecarlo: MonteCarlo, run: int) -> Identification:
     truths, readings = simulate(model, [run])
     observed = readings[0]
     experiment = model.experiment
+    options = base.options
     if not montecarlo.options.nonlinear:
         experiment = dataclasses.replace(experiment, fit=dataclasses.replace(experiment.fit, solver="linear"))
         linear = final = solve_linear(base.matrix[:, model.kept], observed - base.nominal, base.sigma)
+        options = dataclasses.replace(options, prior="none")  # plain least squares: the compensation shrinks its values
     else:
         fitted = fit(base.model, observed, base.sigma, model.fit_options, matrix=base.matrix, nominal=base.nominal)
         linear, final = fitted.linear, fitted.final
-    return dataclasses.replace(base, experiment=experiment, observed=observed, true_values=truths[0], linear=linear, final=final)
+    return dataclasses.replace(base, experiment=experiment, observed=observed, true_values=truths[0], linear=linear, final=final, options=options)
 
 
 def residual_spread(montecarlo: MonteCarlo, runs: int = COMPENSATION_RUNS, strategies: Sequence[str] = STRATEGIES) -> ResidualSpread:
