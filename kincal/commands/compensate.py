@@ -107,11 +107,8 @@ def run(args: argparse.Namespace) -> int:
 
     identification = identify(experiment, files, Kinematics(machine, jit=args.jit))
     compensation = compensate(identification, args.strategy, args.extra, args.shrink)
-    posterior, checks = shrink(identification), validation_targets(identification.kinematics)
-    eij = validation_eij(identification.kinematics, checks)
-    predicted = predict(identification, compensation, checks, posterior, eij)
-    predicted_none = predict(identification, uncompensated(machine), checks, posterior, eij)
-    if not args.force:
+    predicted, predicted_none = _predictions(identification, compensation)
+    if predicted is not None and not args.force:
         refuse_worse_than_none(compensation, predicted, predicted_none, "nothing written; --force writes it anyway")
     nc = NcModel(identification.kinematics, compensation)
     try:
@@ -155,13 +152,27 @@ def run(args: argparse.Namespace) -> int:
 
     print(f"strategy  {compensation.label}: {len(commands)} poses -> {args.out}")
     print_parameters(compensation)
-    print(f"predicted validation rms {predicted.rms * 1e6:.3g} ± {predicted.sigma * 1e6:.2g} µm (none: {predicted_none.rms * 1e6:.3g} µm)"
-          f"{'  WORSE than none, written with --force' if compensation.strategy != 'none' and predicted.rms > predicted_none.rms else ''}")
+    if predicted is not None:
+        print(f"predicted validation rms {predicted.rms * 1e6:.3g} ± {predicted.sigma * 1e6:.2g} µm (none: {predicted_none.rms * 1e6:.3g} µm)"
+              f"{'  WORSE than none, written with --force' if compensation.strategy != 'none' and predicted.rms > predicted_none.rms else ''}")
     for path, _, _ in outputs[1:]:
         print(f"wrote     {path}")
     if results is not None and args.residuals:
         print_residuals(results)
     return 0
+
+
+def _predictions(identification: Identification, compensation: Compensation) -> tuple[ExpectedResidual | None, ExpectedResidual | None]:
+    """The predicted validation RMS of the compensation and of none; (None, None) with a warning when the machine has no validation poses."""
+    try:
+        checks = validation_targets(identification.kinematics)
+        eij = validation_eij(identification.kinematics, checks)
+    except (ConfigError, PoseError) as error:
+        print(f"kincal: warning: no predicted residual: {error}", file=sys.stderr)
+        return None, None
+    posterior = shrink(identification)
+    return (predict(identification, compensation, checks, posterior, eij),
+            predict(identification, uncompensated(identification.experiment.machine), checks, posterior, eij))
 
 
 def print_parameters(compensation: Compensation) -> None:
