@@ -236,3 +236,38 @@ def test_a_strategy_predicted_worse_than_none_is_not_written_without_force(tmp_p
     assert "left out: not told from 0 (|v| = 0.903 σ)" in printed and "shrunk by 24.9 % (|v| = 1.46 σ)" in printed
     text = nc.read_text()
     assert "  - {name: left_ground_y, index: 1, unit: m, value: 0.0}\n    # identified -2.8824e-05 ± 3.19e-05 m: left out: not told from 0" in text
+
+
+def test_the_results_file_records_the_shrinkage_and_the_predictions(tmp_path):
+    import json
+    import re
+
+    from kincal.commands.cli import main
+
+    experiment = tmp_path / "noisy.yaml"
+    experiment.write_text(PAPER.read_text(encoding="utf-8").replace("  noise: none", "  noise: datasheet"), encoding="utf-8")
+    trajectory = tmp_path / "poses.csv"
+    trajectory.write_text("x,y,z\n0,0,-0.9\n", encoding="utf-8")
+    assert main(["compensate", str(experiment), "--trajectory", str(trajectory), "--out", str(tmp_path / "c.csv"), "--report", str(tmp_path / "r")]) == 0
+    section = json.loads((tmp_path / "r" / "results.json").read_text())["compensation"]
+    shrinkage = section["shrinkage"]
+    assert shrinkage["rule"] == "relevance" and shrinkage["sweeps"] > 0
+    assert shrinkage["left_out"] == ["left_ground_y", "right_ground_y", "back_ground_y", "left_actuator", "right_actuator", "back_actuator"]
+    entry = {e["name"]: e for e in shrinkage["parameters"]}["left_ground_axial"]
+    assert entry["raw"] == pytest.approx(67.99e-6, rel=1e-3) and entry["sigma"] == pytest.approx(46.5e-6, rel=1e-2)
+    assert entry["written"] == pytest.approx(51.05e-6, rel=1e-3) and entry["role"] == "nc" and entry["reason"].startswith("shrunk by 24.9 %")
+    assert {e["name"]: e["role"] for e in shrinkage["parameters"]}["back_torsion"] == "extended"
+    assert section["predicted_validation_rms"] == pytest.approx(2.04e-6, rel=0.02) and 0 < section["predicted_validation_rms_sigma"] < 2e-7
+    for result in section["residuals"]:
+        assert result["predicted_validation_rms"] == pytest.approx(result["validation_rms"], rel=0.05), result["strategy"]
+        assert result["predicted_validation_rms_sigma"] > 0.0
+    schema = (PAPER.parents[2] / "docs" / "results-schema.md").read_text(encoding="utf-8")
+    part = schema[schema.index("## `compensation`"): schema.index("## `kincal montecarlo`")]
+    documented = set()
+    for cell in re.findall(r"^\| ([^|]+?) \|", part, flags=re.M):  # `residuals[].a`, `.b`: .b is residuals[].b
+        names = re.findall(r"`([a-z_0-9.\[\]]+)`", cell)
+        prefix = names[0].rsplit(".", 1)[0] if names and "." in names[0] else ""
+        documented |= {(prefix + name if name.startswith(".") else name).removesuffix("[]") for name in names}
+    written = {*section, *(f"shrinkage.{k}" for k in shrinkage), *(f"residuals[].{k}" for k in section["residuals"][0])}
+    wanted = {k for k in written if "shrinkage" in k or "predicted" in k}
+    assert len(wanted) == 9 and wanted <= documented, sorted(wanted - documented)
