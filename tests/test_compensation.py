@@ -240,12 +240,17 @@ def test_strategy_a_file_holds_every_nc_parameter_of_the_identification(example_
     nc_names = [p.name for p in machine.parameters if p.nc]
     assert nc_names[-1] == "c_rod2_length" and identified["c_rod2_length"] == pytest.approx(80e-6, rel=1e-6)
     path = tmp_path / "nc.yaml"
-    write_nc_parameters(path, compensate(identification, "A"), "probe_ballbar_experiment.yaml")
+    write_nc_parameters(path, compensate(identification, "A", shrink=False), "probe_ballbar_experiment.yaml")  # the raw values
     entries = __import__("yaml").safe_load(path.read_text(encoding="utf-8"))["parameters"]
     assert [e["name"] for e in entries] == nc_names
     assert {e["name"]: e["value"] for e in entries} == {name: identified[name] for name in nc_names}
     assert sum(abs(identified[name]) > 1e-6 for name in nc_names) == 10  # the injected endstops, tower angle, radius and six rods
-    assert np.array_equal(read_nc_parameters(path, machine).nc_values, compensate(identification, "A").nc_values)
+    shrunk = compensate(identification, "A")  # the posterior mean: every nc parameter still written, the determined ones as identified
+    write_nc_parameters(path, shrunk, "probe_ballbar_experiment.yaml")
+    entries = __import__("yaml").safe_load(path.read_text(encoding="utf-8"))["parameters"]
+    assert [e["name"] for e in entries] == nc_names
+    assert all(e["value"] == pytest.approx(identified[e["name"]], rel=1e-6, abs=1e-9) for e in entries)
+    assert np.array_equal(read_nc_parameters(path, machine).nc_values, shrunk.nc_values)
 
 
 def test_strategy_b_fits_only_nc_parameters(paper):
