@@ -10,6 +10,8 @@ radial at the arm's azimuth), with P the effector's joint for that arm and the e
 
 from __future__ import annotations
 
+import dataclasses
+
 import importlib.util
 import math
 import re
@@ -162,8 +164,8 @@ def test_firmware_factors_flatten_the_bed_but_not_the_machine():
     assert firmware.parameters == 7 and firmware.probe_rms < 0.1e-6  # the bed is flat to 0.1 µm
     assert firmware.position_rms == pytest.approx(23.1e-6, rel=5e-3) and firmware.position_max == pytest.approx(48.4e-6, rel=5e-3)
     assert rows["firmware, 9 factors"].position_rms == pytest.approx(52.2e-6, rel=5e-3)
-    alone = rows["kincal, probe alone"]
-    assert alone.parameters == 10 and alone.probe_rms < 0.1e-6 and alone.position_rms == pytest.approx(109e-6, rel=5e-3)
+    alone = rows["kincal, probe alone"]  # parameters: auto keeps the joint offsets: the heights fit, the machine does not
+    assert alone.parameters == 6 and alone.probe_rms < 0.1e-6 and alone.position_rms == pytest.approx(81.3e-6, rel=5e-3)
     both = rows["kincal, probe and ball bar"]
     assert both.parameters == 37 and both.probe_rms < 1e-11 and both.position_max < 1e-10
     # the firmware fit moves only its factors: the six rods alike, the other ES untouched
@@ -187,7 +189,7 @@ def test_what_the_probe_alone_identifies_and_what_the_ball_bar_adds(example_resu
     from kincal import identify
 
     _, probe_only = load_comparison().experiments("none")
-    alone = identify(probe_only)
+    alone = identify(dataclasses.replace(probe_only, fit=dataclasses.replace(probe_only.fit, parameters="full")))  # what the heights see
     names = [p.name for p in alone.experiment.parameters]
     assert machine_combinations(alone) == 22
     assert sorted(names[j] for j in alone.pruning.kept) == sorted(
