@@ -109,7 +109,8 @@ def tiago_default():
 def test_the_default_predicts_left_out_postures_no_worse_than_the_best_of_three(tiago_default):
     result = tiago_default
     assert result.choice is not None and re.fullmatch(r"\d+ readings for the \d+ parameters of the full geometry, fewer than 5 each: "
-                                                      r"chosen by 5-fold cross-validation", result.choice.rule), result.choice.rule
+                                                      r"5-fold cross-validation, 3 shuffles, each held-out fold scored as a new session; "
+                                                      r"the best robust held-out score", result.choice.rule), result.choice.rule
     assert result.options.parameters == "full" and result.options.prior == "tolerance"  # the 5-fold choice: the tolerance prior
     candidates = {**standard_candidates(result.options), "default": ("the default's choice", result.options)}
     cv = cross_validation(result.model, result.observed, result.sigma, result.matrix, result.nominal, candidates, 37)
