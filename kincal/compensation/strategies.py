@@ -429,7 +429,9 @@ def strategy_c(identification: Identification, extra: Sequence[str] | None = Non
 
     With no extra ES (none given, and :func:`default_extra` finds none: every identified machine
     ES is in the NC model, as for a serial robot given by a bare URDF) C is A: there is nothing
-    left for the extended inverse kinematics to add, and ``d = 0``.
+    left for the extended inverse kinematics to add, and ``d = 0``. A machine with no ``nc: true``
+    ES (an NC with no kinematic parameters, a Cartesian machine tool's) has the nominal NC and
+    every identified ES extra: volumetric compensation.
 
     Args:
         identification: the full identification.
@@ -443,9 +445,10 @@ def strategy_c(identification: Identification, extra: Sequence[str] | None = Non
     """
     machine = identification.experiment.machine
     names = tuple(extra) if extra is not None else default_extra(identification)
-    a = strategy_a(identification)
+    # an NC with no kinematic parameters (a Cartesian machine tool): C is volumetric compensation, every ES extra
+    nc_values = strategy_a(identification).nc_values if any(p.nc for p in machine.parameters) else np.zeros(len(machine.parameters))
     if not names:
-        return Compensation(machine, "C", a.nc_values, fit=identification)
+        return Compensation(machine, "C", nc_values, fit=identification)
     index = resolve_extra(machine, names)
     reasons = {s.parameter: f"{s.status}: {s.reason}" for s in identification.pruning.steps}
     for i in index:
@@ -457,7 +460,7 @@ def strategy_c(identification: Identification, extra: Sequence[str] | None = Non
     values = identification.values()[: len(machine.parameters)]
     extra_values = np.zeros_like(values)
     extra_values[list(index)] = values[list(index)]
-    return Compensation(machine, "C", a.nc_values, index, extra_values, fit=identification)
+    return Compensation(machine, "C", nc_values, index, extra_values, fit=identification)
 
 
 def compensate(identification: Identification, strategy: str, extra: Sequence[str] | None = None) -> Compensation:
