@@ -1,0 +1,140 @@
+"""``kincal export EXPERIMENT.yaml --format FORMAT --out DIR``: the compensation in the form a controller reads.
+
+Identifies the experiment as ``kincal compensate`` does (its simulation, its measurement files, or
+``--measurements DIR``), builds the compensated NC of the strategy (default C) and writes into DIR:
+
+- ``c``: C source of the compensated inverse kinematics and the calibrated forward kinematics
+  (CasADi code generation, :mod:`kincal.compensation.c_export`) and a harness with ``main``;
+  ``cc -O2 DIR/*.c -lm`` builds it;
+- ``etalon``, ``isg``: the ISO 230-1 component and position errors of a Cartesian machine over
+  each axis's travel (:mod:`kincal.compensation.volumetric_tables`), in the Etalon exchange format
+  or ISG's CSV (ISG kernel / Beckhoff TwinCAT CNC volumetric compensation);
+- ``linuxcnc``: one ``COMP_FILE`` per joint with its positioning error, and the size of what such
+  tables cannot hold.
+
+Every file is computed first and the set is written at once (``docs/export.md``); DIR must be new,
+empty, or a folder ``kincal export`` wrote (its ``kincal_export.txt``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from kincal.commands import registry_from
+from kincal.commands.fitting import add_fitting_arguments, with_fitting
+from kincal.commands.run import measurement_file
+from kincal.compensation.strategies import STRATEGIES, NcModel, compensate
+from kincal.errors import CompensationError
+from kincal.files.output_files import check_replaceable_folder, written_by_kincal, write_all
+from kincal.identification.experiment import load_experiment
+from kincal.identification.pipeline import identify
+from kincal.model.kinematics import Kinematics, function_tag
+
+FORMATS = {
+    "c": "C source (CasADi) of the compensated inverse and the calibrated forward kinematics, a header and a stdin/stdout harness",
+    "etalon": "Cartesian machine: ISO 230-1 component and position errors per axis, Etalon exchange format ([EXX] Gridpoints)",
+    "isg": "Cartesian machine: the same as ISG / Beckhoff TwinCAT CSV (X EXX EYX EZX EAX EBX ECX)",
+    "linuxcnc": "Cartesian machine: one COMP_FILE per joint (nominal forward reverse, mm), and the size of what it cannot hold",
+}
+"""Every format, with its one-line help (``kincal export --help``)."""
+MANIFEST = "kincal_export.txt"
+MANIFEST_MARKER = "# kincal export"
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    formats = "; ".join(f"{name}: {text}" for name, text in FORMATS.items())
+    parser = subparsers.add_parser(
+        "export", help="write the compensation as a controller reads it: C code, volumetric tables, LinuxCNC tables",
+        description="Identify the experiment as kincal compensate does, build the compensated NC and write it into DIR "
+        f"in one of the formats ({formats}). docs/export.md says what each holds and how a controller loads it.",
+    )
+    parser.add_argument("experiment", type=Path, help="the experiment file (YAML)")
+    parser.add_argument("--format", choices=list(FORMATS), required=True, help="; ".join(f"{n}: {t}" for n, t in FORMATS.items()))
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR",
+                        help="the output folder: new, empty, or one kincal export wrote (it is replaced file by file)")
+    parser.add_argument("--measurements", type=Path, metavar="DIR",
+                        help="identify from measured files, one <instrument>_<setup>.csv per set-up (the simulation block is ignored)")
+    parser.add_argument("--strategy", choices=STRATEGIES, default="C",
+                        help="c: the NC's strategy (docs/compensation.md; default C); the tables describe the errors strategy C compensates")
+    parser.add_argument("--extra", nargs="+", metavar="ES",
+                        help="strategy C: the error sources of the extended inverse kinematics (default as kincal compensate)")
+    parser.add_argument("--points", type=int, default=101, metavar="N",
+                        help="etalon, isg, linuxcnc: table points per axis over its travel (default 101; linuxcnc at most 256)")
+    add_fitting_arguments(parser)
+    parser.add_argument("--jit", action="store_true", default=None, help="compile the kinematics of the identification (as kincal compensate)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    experiment = with_fitting(load_experiment(args.experiment, registry_from(args)), args)
+    files = None
+    if args.measurements is not None:
+        experiment = dataclasses.replace(experiment, simulated=False, true_errors={})
+        files = [measurement_file(args.measurements, entry) for entry in experiment.setups]
+        experiment = dataclasses.replace(experiment, setups=[dataclasses.replace(e, measurements=f) for e, f in zip(experiment.setups, files)])
+    if args.extra and args.strategy != "C":
+        raise CompensationError(f"--extra is for strategy C, not {args.strategy}")
+    if args.format != "c" and args.strategy != "C":
+        raise CompensationError(f"--format {args.format} writes the errors strategy C compensates; --strategy {args.strategy} is for --format c")
+    if args.points < 2:
+        raise CompensationError(f"--points takes at least 2 table points per axis, got {args.points}")
+    check_replaceable_folder(args.out, _owned, error=CompensationError, option="--out", writer="kincal export")
+
+    machine = experiment.machine
+    if args.format != "c":  # before the identification: a machine the tables cannot describe is said at once
+        from kincal.compensation.volumetric_tables import cartesian_axes
+
+        cartesian_axes(Kinematics(machine))
+    identification = identify(experiment, files, Kinematics(machine, jit=args.jit))
+    compensation = compensate(identification, args.strategy, args.extra)
+    kinematics = identification.kinematics
+    nc = NcModel(kinematics, compensation)
+    identified = identification.values()[: len(machine.parameters)]
+    tag = function_tag(machine.name)
+    description = f"strategy {compensation.label}, identified from {args.experiment}"
+    report: list[str] = []
+    outputs: list[tuple[Path, str, str | None]] = []
+    if args.format == "c":
+        from kincal.compensation.c_export import C_MARKER, c_sources
+
+        export = c_sources(nc, identified, description)
+        outputs += [(args.out / name, text, C_MARKER) for name, text in export.files.items()]
+        report += [f"code      {export.code_bytes / 1024:.0f} KiB of generated kinematics ({tag}_kinematics.c/.h)",
+                   f"build     cc -O2 {args.out}/*.c -lm -o {tag}",
+                   f"run       {tag} < targets.txt > commands.txt   (one target per line: {' '.join(machine.task)}, SI)"]
+    else:
+        from kincal.compensation import volumetric_tables as tables
+
+        errors = tables.volumetric_errors(kinematics, compensation.nc_values + compensation.extra_values, args.points)
+        if args.format == "etalon":
+            outputs.append((args.out / f"{tag}_etalon.txt", tables.etalon_text(errors, description), tables.ETALON_MARKER))
+        elif args.format == "isg":
+            outputs.append((args.out / f"{tag}_isg.csv", tables.isg_text(errors, description), tables.ISG_MARKER))
+        else:
+            comp = tables.linuxcnc_tables(errors)
+            outputs += [(args.out / f"{joint}.comp", text, None) for joint, text in comp.items()]
+            lost = tables.unrepresented(errors, kinematics, compensation.nc_values + compensation.extra_values)
+            report.append("not held by per-joint tables (largest tool point error over the workspace, µm): "
+                          + ", ".join(f"{kind} {value * 1e6:.3f}" for kind, value in lost.items()))
+            for joint in (a.joint for a in errors.axes):
+                report.append(f"ini       [JOINT_{machine.actuated.index(joint)}] COMP_FILE = {joint}.comp  COMP_FILE_TYPE = 0   ({joint}; joint numbers as in the machine's actuated list)")
+        report.append(f"tables    {args.points} points per axis; lengths in mm, angles in rad, axis positions in mm")
+    manifest = [MANIFEST_MARKER, f"# machine: {machine.name}", f"# format: {args.format}: {FORMATS[args.format]}", f"# {description}",
+                "# files:", *[f"#   {path.name}" for path, _, _ in outputs], *[f"# {line}" for line in report], "# see docs/export.md"]
+    outputs.append((args.out / MANIFEST, "\n".join(manifest) + "\n", MANIFEST_MARKER))
+    write_all(outputs, (args.out,), error=CompensationError, root=args.out)
+    print(f"strategy  {compensation.label}")
+    for path, _, _ in outputs:
+        print(f"wrote     {path}")
+    for line in report:
+        print(line)
+    return 0
+
+
+def _owned(folder: Path) -> bool:
+    """A folder ``kincal export`` wrote: its manifest carries the marker."""
+    manifest = folder / MANIFEST
+    return manifest.is_file() and written_by_kincal(manifest, MANIFEST_MARKER)
+

@@ -1,0 +1,282 @@
+"""``kincal export``: the C code against ``kincal compensate``, the volumetric tables against kincal's model."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kincal.commands.cli import main
+from kincal.compensation.residual_error import validation_poses
+from kincal.compensation.strategies import NcModel, compensate
+from kincal.compensation.volumetric_tables import volumetric_errors
+
+MACHINES = Path(__file__).resolve().parent.parent / "machines"
+PAPER = MACHINES / "tsai_pkm" / "paper_experiment.yaml"
+MACHINE_TOOL = MACHINES / "machine_tool_3axis" / "interferometer_experiment.yaml"
+DELTA = MACHINES / "delta_3ruu" / "probe_ballbar_experiment.yaml"
+HEXAPOD = MACHINES / "hexapod_6ups" / "tracker_experiment.yaml"
+COMPILER = shutil.which("cc") or shutil.which("gcc")
+needs_compiler = pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc or gcc) on PATH")
+
+
+def trajectory(identification, count: int = 40, seed: int = 4) -> np.ndarray:
+    """Task coordinates (N, n_task): random poses in the workspace, then a line through it in 1 mm steps (a controller's warm start)."""
+    kinematics = identification.kinematics
+    machine = kinematics.machine
+    random = kinematics.task_coordinates(validation_poses(machine, count, seed=seed))
+    centre = machine.workspace.center
+    step = np.zeros(len(machine.task))
+    step[0] = 1e-3
+    line = centre + np.arange(-20, 20)[:, None] * step
+    return np.vstack([random, line])
+
+
+def export_and_build(experiment: Path, folder: Path, optimise: str = "-O2", *extra: str) -> Path:
+    """``kincal export --format c`` into ``folder``, built with ``cc``; the executable."""
+    assert main(["export", str(experiment), "--format", "c", "--out", str(folder), *extra]) == 0
+    sources = sorted(str(p) for p in folder.glob("*.c"))
+    executable = folder / "harness"
+    subprocess.run([COMPILER, optimise, *sources, "-lm", "-o", str(executable)], check=True, capture_output=True)
+    return executable
+
+
+def run_harness(executable: Path, rows: np.ndarray, *args: str) -> np.ndarray:
+    text = "".join(" ".join(repr(float(v)) for v in row) + "\n" for row in rows)
+    result = subprocess.run([str(executable), *args], input=text, capture_output=True, text=True, check=True)
+    return np.array([[float(v) for v in line.split()] for line in result.stdout.splitlines()])
+
+
+def compensate_commands(experiment: Path, rows: np.ndarray, folder: Path, task: tuple[str, ...], n_a: int) -> np.ndarray:
+    """The commands ``kincal compensate`` writes for the rows (tool poses)."""
+    poses, out = folder / "poses.csv", folder / "commands.csv"
+    poses.write_text(",".join(task) + "\n" + "".join(",".join(repr(float(v)) for v in row) + "\n" for row in rows), encoding="utf-8")
+    assert main(["compensate", str(experiment), "--trajectory", str(poses), "--out", str(out)]) == 0
+    data = np.array([[float(v) for v in line.split(",")] for line in out.read_text().splitlines() if line[0].isdigit()])
+    return data[:, 1 + len(task): 1 + len(task) + n_a]
+
+
+# ----------------------------------------------------------------------------------- C code
+
+
+@pytest.fixture(scope="module")
+def tsai_build(tmp_path_factory, example_result):
+    if COMPILER is None:
+        pytest.skip("no C compiler")
+    folder = tmp_path_factory.mktemp("tsai_c") / "export"
+    return example_result(PAPER), export_and_build(PAPER, folder), folder
+
+
+@pytest.fixture(scope="module")
+def machine_tool_build(tmp_path_factory, example_result):
+    if COMPILER is None:
+        pytest.skip("no C compiler")
+    folder = tmp_path_factory.mktemp("tool_c") / "export"
+    return example_result(MACHINE_TOOL), export_and_build(MACHINE_TOOL, folder), folder
+
+
+@needs_compiler
+@pytest.mark.parametrize(("case", "experiment"), [("tsai_build", PAPER), ("machine_tool_build", MACHINE_TOOL)], ids=["tsai_pkm", "machine_tool_3axis"])
+def test_c_code_reproduces_kincal_compensate(case, experiment, request, tmp_path):
+    from kincal.model.task_poses import poses_from_task
+
+    identification, executable, _ = request.getfixturevalue(case)
+    machine = identification.experiment.machine
+    rows = trajectory(identification)
+    reference = compensate_commands(experiment, rows, tmp_path, machine.task, len(machine.actuated))
+    commands = run_harness(executable, rows)
+    assert commands.shape == reference.shape == (len(rows), len(machine.actuated))
+    assert np.abs(commands - reference).max() < 1e-9  # m (the numbers agree to about 1e-15)
+    nominal = NcModel(identification.kinematics, compensate(identification, "none")).commands(poses_from_task(machine.task, rows))
+    assert np.abs(reference - nominal).max() > 5e-6  # the compensation moves the axes by microns: not a trivial agreement
+
+
+@needs_compiler
+def test_c_forward_kinematics_is_the_calibrated_machine(tsai_build):
+    identification, executable, _ = tsai_build
+    kinematics = identification.kinematics
+    machine = kinematics.machine
+    rows = trajectory(identification, count=10)
+    commands = run_harness(executable, rows)
+    e = identification.values()[: len(machine.parameters)]
+    expected = kinematics.task_coordinates(kinematics.tool_pose(kinematics.solve_forward(commands, e), e))
+    assert np.abs(run_harness(executable, commands, "--forward") - expected).max() < 1e-12
+    # and the compensated commands put the calibrated machine on the targets, to what C leaves (bend ES 22 is not compensated)
+    assert np.abs(expected - rows).max() < 10e-6
+
+
+@needs_compiler
+def test_c_harness_rejects_bad_lines(tsai_build):
+    _, executable, _ = tsai_build
+    result = subprocess.run([str(executable)], input="0 0 -0.9\n0 0\n", capture_output=True, text=True)
+    assert result.returncode == 2 and "stdin:2: expected 3 numbers (x y z)" in result.stderr
+    assert len(result.stdout.splitlines()) == 1
+    result = subprocess.run([str(executable)], input="0 nan -0.9\n", capture_output=True, text=True)
+    assert result.returncode == 2 and "not a finite number" in result.stderr
+    result = subprocess.run([str(executable)], input="5 5 5\n", capture_output=True, text=True)
+    assert result.returncode == 1 and "stdin:1: inverse kinematics did not converge" in result.stderr
+
+
+@needs_compiler
+def test_c_export_files_and_rewrite(tsai_build, capsys):
+    _, _, folder = tsai_build
+    names = sorted(p.name for p in folder.iterdir())
+    assert names == ["harness", "kincal_export.txt", "tsai_pkm_kinematics.c", "tsai_pkm_kinematics.h", "tsai_pkm_main.c"]
+    source = (folder / "tsai_pkm_kinematics.c").read_text()
+    assert source.startswith("/* kincal export") and "int tsai_pkm_inverse(" in source and "int tsai_pkm_forward(" in source
+    assert "Python" not in source
+
+
+@needs_compiler
+@pytest.mark.parametrize("experiment", [DELTA, HEXAPOD], ids=["delta_3ruu", "hexapod_6ups"])
+def test_c_code_of_the_other_parallel_machines(experiment, example_result, tmp_path):
+    """The delta (18 joints, 15 closures) and the hexapod (21, 15, six task coordinates with rotations), against the NC
+    ``kincal compensate`` runs (``NcModel.commands``), in-process and built with -O0 to keep the test short."""
+    from kincal.compensation.c_export import c_sources
+    from kincal.model.task_poses import poses_from_task
+
+    identification = example_result(experiment)
+    machine = identification.experiment.machine
+    nc = NcModel(identification.kinematics, compensate(identification, "C"))
+    export = c_sources(nc, identification.values()[: len(machine.parameters)])
+    for name, text in export.files.items():
+        (tmp_path / name).write_text(text)
+    executable = tmp_path / "harness"
+    subprocess.run([COMPILER, "-O0", *sorted(str(p) for p in tmp_path.glob("*.c")), "-lm", "-o", str(executable)], check=True)
+    rows = trajectory(identification, count=12)[:24]
+    reference = nc.commands(poses_from_task(machine.task, rows))
+    assert np.abs(run_harness(executable, rows) - reference).max() < 1e-9
+
+
+def test_cli_errors(tmp_path, capsys):
+    assert main(["export", str(PAPER), "--format", "isg", "--out", str(tmp_path / "a")]) == 2
+    assert "machine 'tsai_pkm' is not one (it has loops or passive joints); use --format c" in capsys.readouterr().err
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("my notes\n")
+    assert main(["export", str(MACHINE_TOOL), "--format", "etalon", "--out", str(foreign)]) == 2
+    assert "refusing to replace a folder that is not empty and was not written by kincal export" in capsys.readouterr().err
+    assert (foreign / "notes.txt").read_text() == "my notes\n" and len(list(foreign.iterdir())) == 1
+    assert main(["export", str(MACHINE_TOOL), "--format", "linuxcnc", "--points", "300", "--out", str(tmp_path / "b")]) == 2
+    assert "at most 256 lines, 300 points asked" in capsys.readouterr().err
+    assert not (tmp_path / "b").exists()
+    assert main(["export", str(MACHINE_TOOL), "--format", "etalon", "--strategy", "A", "--out", str(tmp_path / "c")]) == 2
+    assert "--strategy A is for --format c" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------------- volumetric tables
+
+
+def read_etalon(path: Path) -> dict[str, float | np.ndarray]:
+    """Each ``[NAME]`` block of an Etalon exchange file: ``VALUE`` (a number) or ``Gridpoints`` ((n, 2) position, value), file units."""
+    blocks: dict[str, float | np.ndarray] = {}
+    name, rows = None, None
+    for raw in path.read_text().splitlines():
+        line = raw.split("//")[0].strip()
+        if not line:
+            continue
+        if line.startswith("["):
+            name = line.strip("[]")
+        elif line.startswith("VALUE"):
+            blocks[name] = float(line.split("=")[1])
+        elif line.startswith("Gridpoints"):
+            rows = []
+        elif line.startswith("}"):
+            blocks[name] = np.array(rows)
+            rows = None
+        elif rows is not None:
+            rows.append([float(v) for v in line.split()])
+    return blocks
+
+
+def read_isg(path: Path) -> dict[str, float | np.ndarray]:
+    """The blocks of an ISG CSV file (split by ``#``): a one-row block gives numbers, an axis block (position, value) tables."""
+    blocks: dict[str, float | np.ndarray] = {}
+    for chunk in path.read_text().split("\n#\n"):
+        lines = [line for line in chunk.splitlines() if line.strip() and not line.startswith("//")]
+        header, data = lines[0].split(), np.array([[float(v) for v in line.split()] for line in lines[1:]])
+        if header[0] in "XYZ":
+            blocks.update({name: data[:, [0, k]] for k, name in enumerate(header) if k})
+        else:
+            blocks.update({name: float(v) for name, v in zip(header, data[0])})
+    return blocks
+
+
+def controller_error(blocks: dict, axes: str, x: np.ndarray) -> np.ndarray:
+    """The tool point's error (N, 3) mm at axis positions x (N, 3) mm, as a volumetric compensation rebuilds it (ISO 230-1 rigid body).
+
+    Axes in chain order from the bed (each carries the ones after it); component errors linearly interpolated.
+    """
+    index = {a: i for i, a in enumerate("XYZ")}
+    total = np.tile([blocks[f"{c}0{axes[0]}"] for c in "XYZ"], (len(x), 1))
+    for k, axis in enumerate(axes):
+        a = x[:, index[axis]]
+        table = {c: np.interp(a, blocks[f"E{c}{axis}"][:, 0], blocks[f"E{c}{axis}"][:, 1]) for c in "XYZABC"}
+        carried, with_own = np.zeros((len(x), 3)), np.zeros((len(x), 3))
+        for other in axes[k + 1:]:
+            carried[:, index[other]] = x[:, index[other]]
+        with_own[:] = carried
+        with_own[:, index[axis]] = a
+        rotation = np.stack([table["A"], table["B"], table["C"]], axis=1)
+        square = np.array([blocks[f"{r}0{axis}"] for r in "ABC"])
+        total += np.stack([table["X"], table["Y"], table["Z"]], axis=1) + np.cross(rotation, carried) + np.cross(square, with_own)
+    return total
+
+
+@pytest.fixture(scope="module")
+def tables(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("tables")
+    for name in ("etalon", "isg", "linuxcnc"):
+        assert main(["export", str(MACHINE_TOOL), "--format", name, "--out", str(folder / name)]) == 0
+    return folder
+
+
+@pytest.mark.parametrize("form", ["etalon", "isg"])
+def test_volumetric_tables_rebuild_kincal_model(tables, form, example_result):
+    identification = example_result(MACHINE_TOOL)
+    kinematics = identification.kinematics
+    e = identification.values()[: len(kinematics.machine.parameters)]
+    path = next((tables / form).glob("*_etalon.txt" if form == "etalon" else "*_isg.csv"))
+    blocks = read_etalon(path) if form == "etalon" else read_isg(path)
+    assert len(blocks["EXX"]) == 101 and blocks["C0Y"] == pytest.approx(40e-6, abs=1e-12)  # the injected squareness (rad)
+    x = np.random.default_rng(7).random((300, 3)) * [1.0, 0.8, 0.5]  # axis positions (m) over the travels
+    model = kinematics.tool_pose(x, e)[:, :3, 3] - kinematics.tool_pose(x)[:, :3, 3]
+    rebuilt = controller_error(blocks, "XYZ", x * 1e3) * 1e-3
+    assert np.abs(model).max() > 15e-6  # the errors are tens of microns ...
+    assert np.abs(rebuilt - model).max() < 0.1e-6  # ... and the table gives them to 0.1 µm
+
+
+def test_strategy_c_is_volumetric_compensation_of_the_machine_tool(example_result):
+    """No 'nc: true' ES: strategy C corrects every identified ES; the commands are the target minus the tables' error."""
+    identification = example_result(MACHINE_TOOL)
+    kinematics = identification.kinematics
+    compensation = compensate(identification, "C")
+    assert not compensation.nc_values.any() and len(compensation.extra) == 16
+    poses = validation_poses(kinematics.machine, 50, seed=3)
+    commands = NcModel(kinematics, compensation).commands(poses)
+    errors = volumetric_errors(kinematics, compensation.extra_values)
+    from kincal.compensation.volumetric_tables import tool_error
+
+    target = poses[:, :3, 3]
+    assert np.abs(commands - (target - tool_error(errors, target))).max() < 0.1e-6
+    e = identification.values()[: len(kinematics.machine.parameters)]
+    reached = kinematics.tool_pose(commands, e)[:, :3, 3]
+    assert np.abs(reached - target).max() < 1e-9  # noise-free: the true machine goes to the target
+
+
+def test_linuxcnc_tables(tables, capsys, example_result):
+    folder = tables / "linuxcnc"
+    assert sorted(p.name for p in folder.iterdir()) == ["kincal_export.txt", "x_axis.comp", "y_axis.comp", "z_axis.comp"]
+    lines = (folder / "x_axis.comp").read_text().splitlines()
+    data = np.array([[float(v) for v in line.split()] for line in lines])
+    assert data.shape == (101, 3) and np.all(np.diff(data[:, 0]) > 0)
+    assert data[-1, 0] == 1000.0 and data[-1, 1] - data[-1, 0] == pytest.approx(1000.0 * 20e-6, abs=1e-9)  # the X lead 20 µm/m, in mm
+    assert np.array_equal(data[:, 1], data[:, 2])
+    manifest = (folder / "kincal_export.txt").read_text()
+    assert "[JOINT_0] COMP_FILE = x_axis.comp  COMP_FILE_TYPE = 0" in manifest
+    square = float(re.search(r"squareness and position (\d+\.\d+)", manifest).group(1))
+    assert square == pytest.approx(40e-6 * 0.75 * 1e6, abs=0.1)  # C0Y = 40 µrad over the workspace's Y up to 0.75 m, µm
