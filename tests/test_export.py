@@ -117,8 +117,8 @@ def test_c_harness_rejects_bad_lines(tsai_build):
     assert len(result.stdout.splitlines()) == 1
     result = subprocess.run([str(executable)], input="0 nan -0.9\n", capture_output=True, text=True)
     assert result.returncode == 2 and "not a finite number" in result.stderr
-    result = subprocess.run([str(executable)], input="5 5 5\n", capture_output=True, text=True)
-    assert result.returncode == 1 and "stdin:1: inverse kinematics did not converge" in result.stderr
+    result = subprocess.run([str(executable)], input="0 0 -0.9\n0.5 0 -0.9\n", capture_output=True, text=True)
+    assert result.returncode == 2 and "stdin:2: target outside the workspace" in result.stderr
 
 
 @needs_compiler

@@ -3,16 +3,19 @@
 A controller's real-time loop runs no Python. :func:`c_sources` turns a compensation into C
 source that ``cc -O2 DIR/*.c -lm`` builds, with the identified values baked in as constants:
 
-- ``<tag>_inverse(target, q_start) -> (commands, q, d, step)``: the commands ``kincal compensate``
-  writes. Newton on the NC's inverse kinematics ``r(q) = [h(q, e_nc); task(T(q, e_nc)) - target] = 0``,
-  a fixed number of steps (:data:`INVERSE_STEPS`) from ``q_start`` (the previous solution in a
-  control loop: warm-started, so that two steps reach round-off on a trajectory), each
-  ``q <- q - s J^-1 r`` with ``s = min(1, 0.5 / max|J^-1 r|)`` as :meth:`Kinematics.solve_inverse`;
-  then strategy C's correction ``d = EIJ_extra(q; e_nc) e_extra`` (:meth:`NcModel.correction_function`),
-  the corrected target ``p - d_p``, ``exp(-[d_θ]x) R``, and :data:`CORRECTED_STEPS` more steps to
-  it. ``step`` is the larger of the two solves' last Newton steps (m or rad): the caller calls
-  again from ``q`` while it is above its tolerance (the harness: :data:`STEP_TOLERANCE`).
-- ``<tag>_forward(commands, q_start) -> (task, position, rotation, q, step)``: the calibrated
+- ``<tag>_inverse(target, q_start, q_offset) -> (commands, q, q_nominal, d, residual)``: the
+  commands ``kincal compensate`` writes. Newton on the NC's inverse kinematics
+  ``r(q) = [h(q, e_nc); task(T(q, e_nc)) - target] = 0``, a fixed number of steps
+  (:data:`INVERSE_STEPS`) from ``q_start``, each ``q <- q - s J^-1 r`` with
+  ``s = min(1, 0.5 / max|J^-1 r|)`` as :meth:`Kinematics.solve_inverse`; then strategy C's
+  correction ``d = EIJ_extra(q; e_nc) e_extra`` (:meth:`NcModel.correction_function`), the corrected
+  target ``p - d_p``, ``exp(-[d_θ]x) R``, and :data:`CORRECTED_STEPS` steps to it from
+  ``q_nominal + q_offset``. ``residual`` is the largest ``|r|`` of both solves: the caller calls
+  again (from the outputs) while it is above its tolerance (the harness: :data:`RESIDUAL_TOLERANCE`).
+  In a control loop the starts come from the previous poses (warm start: ``q_start`` extrapolated
+  from the last two nominal solutions, ``q_offset`` the last ``q - q_nominal``), and one call is
+  one step each.
+- ``<tag>_forward(commands, q_start) -> (task, position, rotation, q, residual)``: the calibrated
   machine's forward kinematics, every identified error source in the model: the loop closures
   ``h(u, a; e) = 0`` solved for the passive joints ``u`` by :data:`FORWARD_STEPS` Newton steps from
   ``q_start``, then the tool pose ``T(q; e)``.
@@ -21,9 +24,10 @@ Each Newton step is one SX function (the residual, its Jacobian and the linear s
 subexpressions eliminated); the exported functions are MX graphs that call it a fixed number of
 times, so the code holds one step, not one per iteration. The harness ``<tag>_main.c`` reads a
 target per line on standard input (the machine's task coordinates, whitespace-separated, SI: m,
-and rad as rotation-vector components), warm-starts each pose from the previous one (the first
-from the machine's home), and writes the commands, one line per pose, ``%.17g``; ``--forward``
-reads commands and writes the calibrated machine's task coordinates.
+and rad as rotation-vector components), warm-starts each pose from the previous ones (the first,
+and any the warm start does not bring to convergence, from the machine's home, as kincal does),
+and writes the commands, one line per pose, ``%.17g``; ``--forward`` reads commands and writes the
+calibrated machine's task coordinates.
 """
 
 from __future__ import annotations
@@ -41,17 +45,16 @@ from kincal.model.spatial import vee_antisymmetric
 
 C_MARKER = "/* kincal export: C code of the calibrated machine */"
 """The first line of every C file :func:`c_sources` writes (:mod:`kincal.files.output_files`)."""
-INVERSE_STEPS = 3
-"""Newton steps of the NC's inverse kinematics to the target, per call."""
-CORRECTED_STEPS = 2
-"""... and to strategy C's corrected target (microns away: one step is at 1e-10, the second at round-off)."""
+INVERSE_STEPS = 1
+"""Newton steps of the NC's inverse kinematics to the target, per call. One is enough in a control
+loop: the start extrapolated from the last two solutions is within about 1e-6 of the root on a path
+sampled every 0.25 mm, and Newton squares that."""
+CORRECTED_STEPS = 1
+"""... and to strategy C's corrected target, from the nominal solution plus the previous pose's offset."""
 FORWARD_STEPS = 3
 """Newton steps of the loop closures in the forward kinematics, per call."""
-STEP_TOLERANCE = 1e-7
-"""The harness calls again while the last Newton step is above this (m or rad). Newton converges
-quadratically, ``|error after| <= K |step|^2`` with ``K`` about 2 on the Tsai PKM (strategy C's
-70 µm correction: steps of 7e-5 then 1e-8), so after a step of 1e-7 the solution is within about
-1e-14 of the root."""
+RESIDUAL_TOLERANCE = 1e-11
+"""The harness calls again while the largest residual (m, or sine of an angle) is above this."""
 MAX_CALLS = 30
 """The harness gives up on a pose (exit status 1, the line named) after this many calls."""
 
@@ -103,36 +106,42 @@ def rotation_vector(r: ca.SX | ca.MX) -> ca.SX | ca.MX:
     return ca.if_else(small, 1.0, theta / s) * v
 
 
-def _limited(q: ca.SX, delta: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """``q + s delta`` with ``s = min(1, 0.5 / max|delta|)`` (at most 0.5 m or rad per step), and the step's size."""
-    largest = ca.mmax(ca.fabs(delta))
-    scale = ca.fmin(1.0, 0.5 / ca.fmax(largest, 1e-300))
-    return q + scale * delta, scale * largest
+def _limited(q: ca.SX, delta: ca.SX) -> ca.SX:
+    """``q + s delta`` with ``s = min(1, 0.5 / max|delta|)``: at most 0.5 (m or rad) per step, as :meth:`Kinematics.solve_inverse`."""
+    return q + ca.fmin(1.0, 0.5 / ca.fmax(ca.mmax(ca.fabs(delta)), 1e-300)) * delta
 
 
-def inverse_step(kinematics: Kinematics, e: np.ndarray, name: str) -> ca.Function:
-    """One Newton step of the inverse kinematics of the model ``e``: ``(q, target_rotation, target_position) -> (q, step)``."""
+def inverse_residual(kinematics: Kinematics, e: np.ndarray) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``r(q) = [h(q, e); task(T(q, e)) - target]`` of the model ``e`` and its target symbols (rotation 3x3, position 3)."""
     k = kinematics
     target_r, target_p = ca.SX.sym("target_rotation", 3, 3), ca.SX.sym("target_position", 3)
     r, p = k.tool_expression
     full = ca.vertcat(p - target_p, vee_antisymmetric(r @ target_r.T))
     residual = ca.vertcat(k.closure_expression, *[full[TASK_INDEX[c]] for c in k.machine.task])
-    residual = ca.substitute(residual, k.e, ca.DM(e))
-    q_next, size = _limited(k.q, -ca.solve(ca.jacobian(residual, k.q), residual))
-    return ca.Function(name, [k.q, target_r, target_p], [q_next, size], ["q", "target_rotation", "target_position"], ["q_next", "step"], {"cse": True})
+    return ca.substitute(residual, k.e, ca.DM(e)), target_r, target_p
 
 
-def forward_step(kinematics: Kinematics, e: np.ndarray, name: str) -> ca.Function:
-    """One Newton step of the loop closures of the model ``e`` on the passive joints: ``q -> (q, step)``."""
+def inverse_step(kinematics: Kinematics, e: np.ndarray, name: str) -> tuple[ca.Function, ca.Function]:
+    """One Newton step of the inverse kinematics of the model ``e``, ``(q, target_rotation, target_position) -> q``, and ``max|r(q)|``."""
     k = kinematics
-    passive = [k.q[int(i)] for i in k.passive_index]
+    residual, target_r, target_p = inverse_residual(k, e)
+    inputs, names = [k.q, target_r, target_p], ["q", "target_rotation", "target_position"]
+    step = ca.Function(name, inputs, [_limited(k.q, -ca.solve(ca.jacobian(residual, k.q), residual))], names, ["q_next"], {"cse": True})
+    size = ca.Function(f"{name}_residual", inputs, [ca.mmax(ca.fabs(residual))], names, ["residual"], {"cse": True})
+    return step, size
+
+
+def forward_step(kinematics: Kinematics, e: np.ndarray, name: str) -> tuple[ca.Function, ca.Function]:
+    """One Newton step of the loop closures of the model ``e`` on the passive joints, ``q -> q``, and ``max|h(q)|``."""
+    k = kinematics
     h = ca.substitute(k.closure_expression, k.e, ca.DM(e))
-    u = ca.vertcat(*passive)
-    u_next, size = _limited(u, -ca.solve(ca.jacobian(h, u), h))
+    u = ca.vertcat(*[k.q[int(i)] for i in k.passive_index])
+    u_next = _limited(u, -ca.solve(ca.jacobian(h, u), h))
     q_next = ca.SX(k.q)
     for j, i in enumerate(k.passive_index):
         q_next[int(i)] = u_next[j]
-    return ca.Function(name, [k.q], [q_next, size], ["q"], ["q_next", "step"], {"cse": True})
+    step = ca.Function(name, [k.q], [q_next], ["q"], ["q_next"], {"cse": True})
+    return step, ca.Function(f"{name}_residual", [k.q], [ca.mmax(ca.fabs(h))], ["q"], ["residual"], {"cse": True})
 
 
 def _task_targets(kinematics: Kinematics, target: ca.MX) -> tuple[ca.MX, ca.MX]:
@@ -144,48 +153,62 @@ def _task_targets(kinematics: Kinematics, target: ca.MX) -> tuple[ca.MX, ca.MX]:
 
 
 def inverse_function(nc: NcModel, inverse_steps: int = INVERSE_STEPS, corrected_steps: int = CORRECTED_STEPS) -> ca.Function:
-    """``<tag>_inverse(target, q_start) -> (commands, q, d, step)``: the compensated NC's commands (see the module docstring)."""
+    """``<tag>_inverse(target, q_start, q_offset) -> (commands, q, q_nominal, d, residual)``: the compensated NC's commands.
+
+    ``q_nominal`` = ``inverse_steps`` Newton steps to the target from ``q_start``; ``d`` the correction
+    there; ``q`` = ``corrected_steps`` steps to the corrected target from ``q_nominal + q_offset`` (a
+    controller passes the previous pose's ``q - q_nominal``: the correction changes slowly); ``residual``
+    the larger of ``max|r|`` at ``q_nominal`` (for the target) and at ``q`` (for the corrected target).
+    """
     k = nc.kinematics
     tag = function_tag(k.machine.name)
-    step = inverse_step(k, nc.compensation.nc_values, f"{tag}_inverse_step")
-    target, start = ca.MX.sym("target", len(k.machine.task)), ca.MX.sym("q_start", k.n_q)
+    step, size = inverse_step(k, nc.compensation.nc_values, f"{tag}_inverse_step")
+    target, start, offset = ca.MX.sym("target", len(k.machine.task)), ca.MX.sym("q_start", k.n_q), ca.MX.sym("q_offset", k.n_q)
     rotation, position = _task_targets(k, target)
-    q, size = start, ca.MX(0.0)
+    nominal = start
     for _ in range(inverse_steps):
-        q, size = step(q, rotation, position)
-    d = ca.MX.zeros(6, 1)
+        nominal = step(nominal, rotation, position)
+    residual = size(nominal, rotation, position)
+    d, q = ca.MX.zeros(6, 1), nominal
     if nc.compensation.extra:
-        d = nc.correction_function()(q)
+        d = nc.correction_function()(nominal)
         rotation, position = rotation_from_vector(-d[3:]) @ rotation, position - d[:3]
-        nominal = size  # d is only as good as the q it is evaluated at: both solves must have converged
+        q = nominal + offset
         for _ in range(corrected_steps):
-            q, size = step(q, rotation, position)
-        size = ca.fmax(nominal, size)
+            q = step(q, rotation, position)
+        residual = ca.fmax(residual, size(q, rotation, position))  # d is only as good as the q_nominal it is evaluated at
     commands = ca.vertcat(*[q[int(i)] for i in k.actuated_index])
-    return ca.Function(f"{tag}_inverse", [target, start], [commands, q, d, size], ["target", "q_start"], ["commands", "q", "d", "step"])
+    return ca.Function(
+        f"{tag}_inverse", [target, start, offset], [commands, q, nominal, d, residual],
+        ["target", "q_start", "q_offset"], ["commands", "q", "q_nominal", "d", "residual"],
+    )
 
 
 def forward_function(kinematics: Kinematics, e: np.ndarray, steps: int = FORWARD_STEPS) -> ca.Function:
-    """``<tag>_forward(commands, q_start) -> (task, position, rotation, q, step)``: the model ``e``'s tool pose for the commands."""
+    """``<tag>_forward(commands, q_start) -> (task, position, rotation, q, residual)``: the model ``e``'s tool pose for the commands.
+
+    ``residual``: ``max|h|`` of the loop closures at ``q`` (0 for a serial machine).
+    """
     k = kinematics
     tag = function_tag(k.machine.name)
     commands, start = ca.MX.sym("commands", len(k.actuated_index)), ca.MX.sym("q_start", k.n_q)
     parts = [start[i] for i in range(k.n_q)]
     for j, i in enumerate(k.actuated_index):
         parts[int(i)] = commands[j]
-    q, size = ca.vertcat(*parts), ca.MX(0.0)
+    q, residual = ca.vertcat(*parts), ca.MX(0.0)
     if k.n_h:
-        step = forward_step(k, e, f"{tag}_forward_step")
+        step, size = forward_step(k, e, f"{tag}_forward_step")
         for _ in range(steps):
-            q, size = step(q)
+            q = step(q)
+        residual = size(q)
     r, p = k.tool_expression
     tool = ca.Function(f"{tag}_tool", [k.q], [ca.substitute(r, k.e, ca.DM(e)), ca.substitute(p, k.e, ca.DM(e))], {"cse": True})
     rotation, position = tool(q)
     full = ca.vertcat(position, rotation_vector(rotation))
     task = ca.vertcat(*[full[TASK_INDEX[c]] for c in k.machine.task])
     return ca.Function(
-        f"{tag}_forward", [commands, start], [task, position, rotation, q, size],
-        ["commands", "q_start"], ["task", "position", "rotation", "q", "step"],
+        f"{tag}_forward", [commands, start], [task, position, rotation, q, residual],
+        ["commands", "q_start"], ["task", "position", "rotation", "q", "residual"],
     )
 
 
@@ -220,8 +243,10 @@ def c_sources(nc: NcModel, e_calibrated: np.ndarray, description: str = "") -> C
     source, header = _generated([inverse, forward], name)
     comment = (
         f"/* machine: {machine.name}; {description}\n"
-        f" * {tag}_inverse(target[{len(machine.task)}], q_start[{k.n_q}]) -> commands[{len(k.actuated_index)}], q[{k.n_q}], d[6], step[1]\n"
-        f" * {tag}_forward(commands[{len(k.actuated_index)}], q_start[{k.n_q}]) -> task[{len(machine.task)}], position[3], rotation[3x3, column-major], q[{k.n_q}], step[1]\n"
+        f" * {tag}_inverse(target[{len(machine.task)}], q_start[{k.n_q}], q_offset[{k.n_q}]) -> commands[{len(k.actuated_index)}], q[{k.n_q}], "
+        f"q_nominal[{k.n_q}], d[6], residual[1]\n"
+        f" * {tag}_forward(commands[{len(k.actuated_index)}], q_start[{k.n_q}]) -> task[{len(machine.task)}], position[3], "
+        f"rotation[3x3, column-major], q[{k.n_q}], residual[1]\n"
         f" * task: {', '.join(machine.task)} (m, rad: rotation-vector components); commands: {', '.join(machine.actuated)} "
         f"(m or rad); q: {', '.join(machine.moving_joints)}. SI units. */\n"
     )
@@ -238,6 +263,12 @@ def _harness(k: Kinematics, tag: str, inverse: ca.Function, forward: ca.Function
     n_task, n_a = len(k.machine.task), len(k.actuated_index)
     sizes = {f: (max(f.sz_arg(), 1), max(f.sz_res(), 1), max(f.sz_iw(), 1), max(f.sz_w(), 1)) for f in (inverse, forward)}
     (ia, ir, ii, iw), (fa, fr, fi, fw) = sizes[inverse], sizes[forward]
+    box = k.machine.workspace
+    workspace = (
+        f"#define WORKSPACE 1 /* the task coordinates' box, as kincal compensate checks it (1e-9 slack) */\n"
+        f"static const double CENTER[N_TASK] = {_c_array(box.center)};\nstatic const double HALF[N_TASK] = {_c_array(box.size / 2)};"
+        if box is not None else "#define WORKSPACE 0"
+    )
     return f"""\
 #include <errno.h>
 #include <math.h>
@@ -251,10 +282,11 @@ def _harness(k: Kinematics, tag: str, inverse: ca.Function, forward: ca.Function
 #define N_TASK {n_task}
 #define N_A {n_a}
 #define N_Q {k.n_q}
-#define STEP_TOLERANCE {STEP_TOLERANCE!r}
+#define RESIDUAL_TOLERANCE {RESIDUAL_TOLERANCE!r}
 #define MAX_CALLS {MAX_CALLS}
 
 static const double HOME[N_Q] = {_c_array(k.machine.home_configuration())};
+{workspace}
 
 /* work space of the generated functions: static, no allocation in the loop */
 static const casadi_real *inverse_arg[{ia}];
@@ -266,25 +298,57 @@ static casadi_real *forward_res[{fr}];
 static casadi_int forward_iw[{fi}];
 static casadi_real forward_w[{fw}];
 
-/* Newton from q (updated) by calls of the generated function until its last step is below the tolerance; 0 when converged */
-static int inverse_from(const double *target, double *q, double *commands, double *d) {{
-    double start[N_Q], step;
+/* the state of the control loop: the last two targets and nominal solutions, the last solution */
+static double last_target[2][N_TASK], last_nominal[2][N_Q], last_q[N_Q];
+static int history = 0;
+
+/* calls of the generated function from (start, offset) until the residual is below the tolerance; 0 when converged */
+static int inverse_from(const double *target, double *start, double *offset, double *commands, double *q, double *nominal, double *d) {{
+    double residual;
     for (int call = 0; call < MAX_CALLS; call++) {{
-        memcpy(start, q, sizeof start);
         inverse_arg[0] = target;
         inverse_arg[1] = start;
+        inverse_arg[2] = offset;
         inverse_res[0] = commands;
         inverse_res[1] = q;
-        inverse_res[2] = d;
-        inverse_res[3] = &step;
-        if ({tag}_inverse(inverse_arg, inverse_res, inverse_iw, inverse_w, 0) || !isfinite(step)) return -1;
-        if (step <= STEP_TOLERANCE) return 0;
+        inverse_res[2] = nominal;
+        inverse_res[3] = d;
+        inverse_res[4] = &residual;
+        if ({tag}_inverse(inverse_arg, inverse_res, inverse_iw, inverse_w, 0) || !isfinite(residual)) return -1;
+        if (residual <= RESIDUAL_TOLERANCE) return 0;
+        for (int i = 0; i < N_Q; i++) start[i] = nominal[i], offset[i] = q[i] - nominal[i];
     }}
     return -1;
 }}
 
+/* the commands for a target: warm-started from the last poses (extrapolated along a path), else from the home */
+static int commands_for(const double *target, double *commands, double *d) {{
+    double start[N_Q], offset[N_Q], q[N_Q], nominal[N_Q], jump = 0.0, miss = 0.0;
+    for (int j = 0; j < N_TASK; j++) {{
+        jump += (target[j] - last_target[0][j]) * (target[j] - last_target[0][j]);
+        miss += (target[j] - 2 * last_target[0][j] + last_target[1][j]) * (target[j] - 2 * last_target[0][j] + last_target[1][j]);
+    }}
+    int along = history >= 2 && miss <= 0.25 * jump;  /* the target continues the last two: extrapolate */
+    for (int i = 0; i < N_Q; i++) {{
+        start[i] = history ? (along ? 2 * last_nominal[0][i] - last_nominal[1][i] : last_nominal[0][i]) : HOME[i];
+        offset[i] = history ? last_q[i] - last_nominal[0][i] : 0.0;
+    }}
+    if (inverse_from(target, start, offset, commands, q, nominal, d)) {{
+        memcpy(start, HOME, sizeof start);
+        memset(offset, 0, sizeof offset);
+        if (inverse_from(target, start, offset, commands, q, nominal, d)) return -1;
+    }}
+    memcpy(last_target[1], last_target[0], sizeof last_target[0]);
+    memcpy(last_target[0], target, sizeof last_target[0]);
+    memcpy(last_nominal[1], last_nominal[0], sizeof last_nominal[0]);
+    memcpy(last_nominal[0], nominal, sizeof last_nominal[0]);
+    memcpy(last_q, q, sizeof last_q);
+    history++;
+    return 0;
+}}
+
 static int forward_from(const double *commands, double *q, double *task) {{
-    double start[N_Q], position[3], rotation[9], step;
+    double start[N_Q], position[3], rotation[9], residual;
     for (int call = 0; call < MAX_CALLS; call++) {{
         memcpy(start, q, sizeof start);
         forward_arg[0] = commands;
@@ -293,22 +357,39 @@ static int forward_from(const double *commands, double *q, double *task) {{
         forward_res[1] = position;
         forward_res[2] = rotation;
         forward_res[3] = q;
-        forward_res[4] = &step;
-        if ({tag}_forward(forward_arg, forward_res, forward_iw, forward_w, 0) || !isfinite(step)) return -1;
-        if (step <= STEP_TOLERANCE) return 0;
+        forward_res[4] = &residual;
+        if ({tag}_forward(forward_arg, forward_res, forward_iw, forward_w, 0) || !isfinite(residual)) return -1;
+        if (residual <= RESIDUAL_TOLERANCE) return 0;
     }}
     return -1;
 }}
 
-/* one pose: warm-started from the previous solution q, else (a far jump) from the home as kincal does; q keeps the last solution */
-static int solve(int forward, const double *in, double *q, double *out, double *d) {{
+/* the calibrated machine's task coordinates for commands: from the last configuration, else from the home */
+static int task_for(const double *commands, double *task) {{
+    static double q[N_Q];
+    static int started = 0;
     double warm[N_Q];
+    if (!started++) memcpy(q, HOME, sizeof q);
     memcpy(warm, q, sizeof warm);
-    if (!(forward ? forward_from(in, q, out) : inverse_from(in, q, out, d))) return 0;
-    memcpy(q, HOME, sizeof warm);
-    if (!(forward ? forward_from(in, q, out) : inverse_from(in, q, out, d))) return 0;
-    memcpy(q, warm, sizeof warm);
+    if (!forward_from(commands, q, task)) return 0;
+    memcpy(q, HOME, sizeof q);
+    if (!forward_from(commands, q, task)) return 0;
+    memcpy(q, warm, sizeof q);
     return -1;
+}}
+
+/* whether a target lies outside the workspace box */
+static int outside(const double *target) {{
+#if WORKSPACE
+    for (int j = 0; j < N_TASK; j++) if (fabs(target[j] - CENTER[j]) > HALF[j] + 1e-9) return 1;
+#endif
+    (void)target;
+    return 0;
+}}
+
+/* one line: 0 when converged */
+static int solve(int forward, const double *in, double *out, double *d) {{
+    return forward ? task_for(in, out) : commands_for(in, out, d);
 }}
 
 /* the numbers of a line: count of them, or -1 if a field is not a finite number */
@@ -336,11 +417,10 @@ int main(int argc, char **argv) {{
                 "  --forward: reads commands, writes the calibrated machine's task coordinates\\n", argv[0]);
         return 2;
     }}
-    double q[N_Q], in[N_Q + N_TASK + 1], out[N_Q + N_TASK], d[6];
+    double in[N_Q + N_TASK + 1], out[N_Q + N_TASK], d[6];
     int expected = forward ? N_A : N_TASK, width = forward ? N_TASK : N_A;
     char line[4096];
     long number = 0;
-    memcpy(q, HOME, sizeof q);
     while (fgets(line, sizeof line, stdin)) {{
         number++;
         int count = read_numbers(line, in, N_Q + N_TASK + 1);
@@ -350,7 +430,11 @@ int main(int argc, char **argv) {{
                     forward ? "{' '.join(k.machine.actuated)}" : "{' '.join(k.machine.task)}", count < 0 ? "a field that is not a finite number" : "another count");
             return 2;
         }}
-        if (solve(forward, in, q, out, d)) {{
+        if (!forward && outside(in)) {{
+            fprintf(stderr, "kincal export: error: stdin:%ld: target outside the workspace (the machine's workspace box)\\n", number);
+            return 2;
+        }}
+        if (solve(forward, in, out, d)) {{
             fprintf(stderr, "kincal export: error: stdin:%ld: %s kinematics did not converge (unreachable?)\\n", number, forward ? "forward" : "inverse");
             return 1;
         }}
