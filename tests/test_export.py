@@ -166,6 +166,8 @@ def test_cli_errors(tmp_path, capsys):
     assert not (tmp_path / "b").exists()
     assert main(["export", str(MACHINE_TOOL), "--format", "etalon", "--strategy", "A", "--out", str(tmp_path / "c")]) == 2
     assert "--strategy A is for --format c" in capsys.readouterr().err
+    assert main(["export", str(DELTA), "--format", "klipper", "--out", str(tmp_path / "d")]) == 2
+    assert "is a linear delta, carriages sliding on three towers" in capsys.readouterr().err and not (tmp_path / "d").exists()
 
 
 # ----------------------------------------------------------------------------------- volumetric tables

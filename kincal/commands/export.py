@@ -39,6 +39,9 @@ FORMATS = {
     "linuxcnc": "Cartesian machine: one COMP_FILE per joint (nominal forward reverse, mm), and the size of what it cannot hold",
 }
 """Every format, with its one-line help (``kincal export --help``)."""
+FIRMWARE = ("klipper", "reprap", "marlin")
+"""Printer firmware's delta models, not built: each is a *linear* delta (``[printer] kinematics: delta``,
+``M665``/``M666``); the bundled delta is a rotary one (docs/export.md)."""
 MANIFEST = "kincal_export.txt"
 MANIFEST_MARKER = "# kincal export"
 
@@ -51,7 +54,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         f"in one of the formats ({formats}). docs/export.md says what each holds and how a controller loads it.",
     )
     parser.add_argument("experiment", type=Path, help="the experiment file (YAML)")
-    parser.add_argument("--format", choices=list(FORMATS), required=True, help="; ".join(f"{n}: {t}" for n, t in FORMATS.items()))
+    parser.add_argument("--format", type=_format, required=True, metavar="{" + ",".join(FORMATS) + "}",
+                        help="; ".join(f"{n}: {t}" for n, t in FORMATS.items()))
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="the output folder: new, empty, or one kincal export wrote (it is replaced file by file)")
     parser.add_argument("--measurements", type=Path, metavar="DIR",
@@ -67,7 +71,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def _format(name: str) -> str:
+    """``--format``: a format of :data:`FORMATS`, or a firmware name (refused in :func:`run` with the reason)."""
+    if name not in FORMATS and name not in FIRMWARE:
+        raise argparse.ArgumentTypeError(f"unknown format '{name}'; available: {', '.join(FORMATS)}")
+    return name
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.format in FIRMWARE:
+        raise CompensationError(
+            f"--format {args.format}: printer firmware's delta model (Klipper's [printer] delta values, RepRapFirmware's and Marlin's "
+            "M665/M666) is a linear delta, carriages sliding on three towers; kincal has no linear delta machine, and the bundled "
+            "delta_3ruu is a rotary delta (motors turning upper arms), which that model cannot express; use --format c, see docs/export.md"
+        )
     experiment = with_fitting(load_experiment(args.experiment, registry_from(args)), args)
     files = None
     if args.measurements is not None:
