@@ -282,3 +282,21 @@ def test_linuxcnc_tables(tables, capsys, example_result):
     assert "[JOINT_0] COMP_FILE = x_axis.comp  COMP_FILE_TYPE = 0" in manifest
     square = float(re.search(r"squareness and position (\d+\.\d+)", manifest).group(1))
     assert square == pytest.approx(40e-6 * 0.75 * 1e6, abs=0.1)  # C0Y = 40 µrad over the workspace's Y up to 0.75 m, µm
+
+
+def test_kincal_compensate_on_the_machine_tool(tmp_path, capsys, example_result):
+    """Before: 'machine_tool_3axis has no error source with nc: true'. Now C, its residuals (no A or B: nothing to hold) and its NC file."""
+    from kincal.compensation.nc_parameters import read_nc_parameters
+
+    poses = tmp_path / "poses.csv"
+    poses.write_text("x,y,z\n0.5,0.4,0.25\n0.1,0.2,0.3\n0.9,0.7,0.1\n", encoding="utf-8")
+    args = ["compensate", str(MACHINE_TOOL), "--trajectory", str(poses), "--out", str(tmp_path / "c.csv"), "--strategy", "C",
+            "--residuals", "--nc-parameters", str(tmp_path / "nc.yaml")]
+    assert main(args) == 0
+    table = capsys.readouterr().out.split("residual error (µm)")[1]
+    rows = {line.split()[0]: line for line in table.splitlines()[2:] if line.strip()}
+    assert sorted(rows) == ["C", "none"]
+    validation_max = float(rows["C"].split("/")[1].split()[0])
+    assert validation_max < 0.01 < float(rows["none"].split("/")[1].split()[0])  # µm: second order left of about 20 µm
+    compensation = read_nc_parameters(tmp_path / "nc.yaml", example_result(MACHINE_TOOL).experiment.machine)
+    assert compensation.strategy == "C" and not compensation.nc_values.any() and len(compensation.extra) == 16

@@ -67,7 +67,8 @@ def nc_parameters_text(compensation: Compensation, source: str = "", table: str 
     ]
     if source:
         lines.append(f"source: {yaml_scalar(source)}")
-    lines += ["units: SI", "parameters:                # every nc: true parameter of the machine"]
+    listed = "[]" if not any(p.nc for p in machine.parameters) else ""  # an NC with no kinematic parameters (volumetric C)
+    lines += ["units: SI", f"parameters: {listed:<14}# every nc: true parameter of the machine"]
     for i, p in enumerate(machine.parameters):
         if p.nc:
             lines.append(

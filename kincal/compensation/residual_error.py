@@ -301,11 +301,16 @@ def compare_strategies(
         targets: the caller's own targets (a trajectory's :meth:`~kincal.compensation.trajectory_files.Trajectory.targets`),
             whose tool pose error is reported too.
 
+    A machine with no ``nc: true`` ES (an NC with no kinematic parameters) has no A or B: they are
+    left out (none and C remain, C being volumetric compensation).
+
     Raises:
         CompensationError: measured data (no true machine), or a bad strategy or extra ES.
     """
     e_true = true_machine_errors(identification)
     checks = validation_targets(identification.kinematics, validation, seed)
+    if not any(p.nc for p in identification.experiment.machine.parameters):  # A and B are the nominal NC: nothing to hold
+        strategies = [s for s in strategies if s not in ("A", "B")]
     results = []
     for strategy in strategies:
         if strategy == "B":
