@@ -278,6 +278,14 @@ def test_linuxcnc_tables(tables, capsys, example_result):
     assert data.shape == (101, 3) and np.all(np.diff(data[:, 0]) > 0)
     assert data[-1, 0] == 1000.0 and data[-1, 1] - data[-1, 0] == pytest.approx(1000.0 * 20e-6, abs=1e-9)  # the X lead 20 µm/m, in mm
     assert np.array_equal(data[:, 1], data[:, 2])
+    (folder / "y_axis.comp").unlink()  # a table of the user's own, where kincal's was, is not overwritten
+    (folder / "y_axis.comp").write_text("0 0 0\n")
+    manifest_text = (folder / "kincal_export.txt").read_text()
+    (folder / "kincal_export.txt").write_text(manifest_text.replace("#   y_axis.comp\n", ""))
+    assert main(["export", str(MACHINE_TOOL), "--format", "linuxcnc", "--out", str(folder)]) == 2
+    assert "y_axis.comp: refusing to overwrite a file kincal did not write" in capsys.readouterr().err
+    assert (folder / "y_axis.comp").read_text() == "0 0 0\n" and (folder / "x_axis.comp").read_text().splitlines() == lines
+    (folder / "kincal_export.txt").write_text(manifest_text)
     manifest = (folder / "kincal_export.txt").read_text()
     assert "[JOINT_0] COMP_FILE = x_axis.comp  COMP_FILE_TYPE = 0" in manifest
     square = float(re.search(r"squareness and position (\d+\.\d+)", manifest).group(1))

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import re
 from pathlib import Path
 
 from kincal.commands import registry_from
@@ -100,13 +101,13 @@ def run(args: argparse.Namespace) -> int:
     check_replaceable_folder(args.out, _owned, error=CompensationError, option="--out", writer="kincal export")
 
     machine = experiment.machine
+    kinematics = Kinematics(machine, jit=args.jit)
     if args.format != "c":  # before the identification: a machine the tables cannot describe is said at once
         from kincal.compensation.volumetric_tables import cartesian_axes
 
-        cartesian_axes(Kinematics(machine))
-    identification = identify(experiment, files, Kinematics(machine, jit=args.jit))
+        cartesian_axes(kinematics)
+    identification = identify(experiment, files, kinematics)
     compensation = compensate(identification, args.strategy, args.extra)
-    kinematics = identification.kinematics
     nc = NcModel(kinematics, compensation)
     identified = identification.values()[: len(machine.parameters)]
     tag = function_tag(machine.name)
@@ -140,6 +141,10 @@ def run(args: argparse.Namespace) -> int:
         report.append(f"tables    {args.points} points per axis; lengths in mm, angles in rad, axis positions in mm")
     manifest = [MANIFEST_MARKER, f"# machine: {machine.name}", f"# format: {args.format}: {FORMATS[args.format]}", f"# {description}",
                 "# files:", *[f"#   {path.name}" for path, _, _ in outputs], *[f"# {line}" for line in report], "# see docs/export.md"]
+    listed = _listed(args.out)
+    for path, _, marker in outputs:  # a file that cannot carry a marker (a LinuxCNC table) is replaced only if kincal listed it
+        if marker is None and path.exists() and path.name not in listed:
+            raise CompensationError(f"refusing to overwrite a file kincal did not write (not listed in {MANIFEST}); choose another --out", str(path))
     outputs.append((args.out / MANIFEST, "\n".join(manifest) + "\n", MANIFEST_MARKER))
     write_all(outputs, (args.out,), error=CompensationError, root=args.out)
     print(f"strategy  {compensation.label}")
@@ -148,6 +153,14 @@ def run(args: argparse.Namespace) -> int:
     for line in report:
         print(line)
     return 0
+
+
+def _listed(folder: Path) -> set[str]:
+    """The files the manifest of an earlier ``kincal export`` into ``folder`` lists (none if there is no manifest)."""
+    if not _owned(folder):
+        return set()
+    text = (folder / MANIFEST).read_text(encoding="utf-8", errors="replace")
+    return set(re.findall(r"^#   (\S+)$", text, flags=re.M))
 
 
 def _owned(folder: Path) -> bool:

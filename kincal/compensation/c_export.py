@@ -56,7 +56,8 @@ FORWARD_STEPS = 3
 RESIDUAL_TOLERANCE = 1e-11
 """The harness calls again while the largest residual (m, or sine of an angle) is above this."""
 MAX_CALLS = 30
-"""The harness gives up on a pose (exit status 1, the line named) after this many calls."""
+"""The harness calls at most this many times from the warm start, then as many from the home, before it gives
+up on a pose (exit status 1, the line named)."""
 
 
 @dataclass(frozen=True)
