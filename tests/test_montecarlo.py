@@ -142,7 +142,10 @@ def test_the_machine_tool_spread_matches_its_sigmas():
     assert np.all(np.abs(mc.sigma_ratio - 1.0) < 0.2), np.round(mc.sigma_ratio, 3)
     assert np.all(np.abs(mc.coverage_1sigma - 0.683) < 0.1)
     spread = residual_spread(mc, 1)
-    assert spread.skipped and "nc: true" in spread.skipped  # its NC model names no error source: nothing to compensate
+    # its NC has no kinematic parameters: none and C (volumetric compensation, every identified ES), no A or B
+    assert spread.skipped is None and [s.strategy for s in spread.strategies] == ["none", "C"]
+    none, c = spread.strategies
+    assert c.validation_max[0] < 0.2 * none.validation_max[0]  # noisy runs: µm left of about 20 µm
 
 
 def test_a_serial_arm_with_a_tracker(arm6r, tmp_path):

@@ -95,8 +95,8 @@ def run_identification(montecarlo: MonteCarlo, run: int) -> Identification:
 def residual_spread(montecarlo: MonteCarlo, runs: int = COMPENSATION_RUNS, strategies: Sequence[str] = STRATEGIES) -> ResidualSpread:
     """Each strategy's residual error on the true machines of the first ``runs`` successful runs (module docstring).
 
-    A machine whose NC model has no parameter (no ES flagged ``nc: true``) has no compensation
-    to compare: the result says so in ``skipped``.
+    A machine whose NC model has no parameter (no ES flagged ``nc: true``) is compared on none and
+    C (volumetric compensation: :func:`kincal.compensation.residual_error.compare_strategies`).
     """
     chosen = [int(r) for r in montecarlo.runs[montecarlo.succeeded][: max(runs, 0)]]
     if not chosen:
