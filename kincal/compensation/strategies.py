@@ -86,7 +86,8 @@ def nc_indices(machine: Machine) -> np.ndarray:
     index = np.array([i for i, p in enumerate(machine.parameters) if p.nc], dtype=int)
     if not len(index):
         raise CompensationError(
-            f"machine '{machine.name}' has no error source with 'nc: true'; flag the parameters of the NC's kinematic model",
+            f"machine '{machine.name}' has no error source with 'nc: true'; flag the parameters of the NC's kinematic model, "
+            "or use strategy C (volumetric compensation of every identified error source)",
             str(machine.source),
         )
     return index
