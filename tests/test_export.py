@@ -308,3 +308,10 @@ def test_kincal_compensate_on_the_machine_tool(tmp_path, capsys, example_result)
     assert validation_max < 0.01 < float(rows["none"].split("/")[1].split()[0])  # µm: second order left of about 20 µm
     compensation = read_nc_parameters(tmp_path / "nc.yaml", example_result(MACHINE_TOOL).experiment.machine)
     assert compensation.strategy == "C" and not compensation.nc_values.any() and len(compensation.extra) == 16
+
+
+def test_strategy_a_on_the_machine_tool_points_at_c(example_result):
+    from kincal.errors import CompensationError
+
+    with pytest.raises(CompensationError, match=r"no error source with 'nc: true'; .* or use strategy C \(volumetric compensation"):
+        compensate(example_result(MACHINE_TOOL), "A")
