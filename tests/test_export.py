@@ -166,8 +166,12 @@ def test_cli_errors(tmp_path, capsys):
     assert not (tmp_path / "b").exists()
     assert main(["export", str(MACHINE_TOOL), "--format", "etalon", "--strategy", "A", "--out", str(tmp_path / "c")]) == 2
     assert "--strategy A is for --format c" in capsys.readouterr().err
-    assert main(["export", str(DELTA), "--format", "klipper", "--out", str(tmp_path / "d")]) == 2
+    assert main(["export", str(DELTA), "--format", "reprap", "--out", str(tmp_path / "d")]) == 2
     assert "is a linear delta, carriages sliding on three towers" in capsys.readouterr().err and not (tmp_path / "d").exists()
+    assert main(["export", str(DELTA), "--format", "klipper", "--out", str(tmp_path / "d")]) == 2
+    assert "--format klipper needs --endstop-angle RAD" in capsys.readouterr().err
+    assert main(["export", str(MACHINE_TOOL), "--format", "klipper", "--endstop-angle", "0", "--out", str(tmp_path / "d")]) == 2
+    assert "Klipper's rotary_delta is a delta with three revolute motors" in capsys.readouterr().err and not (tmp_path / "d").exists()
 
 
 # ----------------------------------------------------------------------------------- volumetric tables
@@ -315,3 +319,76 @@ def test_strategy_a_on_the_machine_tool_points_at_c(example_result):
 
     with pytest.raises(CompensationError, match=r"no error source with 'nc: true'; .* or use strategy C \(volumetric compensation"):
         compensate(example_result(MACHINE_TOOL), "A")
+
+
+# ----------------------------------------------------------------------------------- Klipper's rotary delta
+
+
+def klipper_values(path: Path) -> tuple[dict, list[dict]]:
+    """The [printer] and [stepper_a/b/c] values of a Klipper config (mm, degrees), by section."""
+    sections: dict[str, dict] = {}
+    name = None
+    for raw in path.read_text().splitlines():
+        line = raw.split("#")[0].strip()
+        if line.startswith("["):
+            name = line.strip("[]")
+            sections[name] = {}
+        elif ":" in line and name:
+            key, value = (part.strip() for part in line.split(":", 1))
+            sections[name][key] = value
+    return sections["printer"], [sections[f"stepper_{a}"] for a in "abc"]
+
+
+def klipper_toolhead(printer: dict, steppers: list[dict], stepper_angles: np.ndarray) -> np.ndarray:
+    """Klipper's rotary delta (docs: shoulder radius and height net of the effector, per-stepper angle and arms), mm:
+    the elbows E_i(s_i), then the point below them at lower_arm_length from each (Newton from below the centre)."""
+    radius, height = float(printer["shoulder_radius"]), float(printer["shoulder_height"])
+    points = []
+    for s in stepper_angles:
+        elbows, lower = [], []
+        for stepper, angle in zip(steppers, s):
+            a, u = np.radians(float(stepper["angle"])), float(stepper["upper_arm_length"])
+            r = u * np.cos(angle) + radius
+            elbows.append([r * np.cos(a), r * np.sin(a), u * np.sin(angle) + height])
+            lower.append(float(stepper["lower_arm_length"]))
+        elbows, lower = np.array(elbows), np.array(lower)
+        p = np.array([0.0, 0.0, elbows[:, 2].mean() - lower.mean()])
+        for _ in range(30):
+            f = np.linalg.norm(p - elbows, axis=1) - lower
+            jacobian = (p - elbows) / np.linalg.norm(p - elbows, axis=1)[:, None]
+            p = p - np.linalg.solve(jacobian, f)
+        points.append(p)
+    return np.array(points)
+
+
+def test_klipper_rotary_delta(tmp_path, capsys, example_result):
+    from scipy.optimize import brentq
+
+    from kincal.compensation.firmware_delta import fit_rotary_delta
+
+    identification = example_result(DELTA)
+    kinematics = identification.kinematics
+    assert fit_rotary_delta(kinematics, np.zeros(kinematics.n_e)).residual_max < 1e-9  # the nominal 3-RUU is exactly Klipper's model
+    endstop = -0.4  # rad: the arms raised by 23 deg when the endstops trigger
+    assert main(["export", str(DELTA), "--format", "klipper", "--endstop-angle", str(endstop), "--out", str(tmp_path / "k")]) == 0
+    out = capsys.readouterr().out
+    left = float(re.search(r"(\d+\.\d+) µm at most", out).group(1)) * 1e-6
+    printer, steppers = klipper_values(tmp_path / "k" / "delta_3ruu_klipper.cfg")
+    assert printer["kinematics"] == "rotary_delta"
+    # Klipper's stepper angle at the endstop, from position_endstop: arm i's elbow at lower_arm_length from (0, 0, position_endstop)
+    def at_endstop(stepper: dict) -> float:
+        a, u, l = np.radians(float(stepper["angle"])), float(stepper["upper_arm_length"]), float(stepper["lower_arm_length"])
+        z = float(stepper["position_endstop"])
+        radius, height = float(printer["shoulder_radius"]), float(printer["shoulder_height"])
+        return brentq(lambda s: np.hypot(u * np.cos(s) + radius, u * np.sin(s) + height - z) - l, -1.5, 1.5)
+    s_endstop = np.array([at_endstop(s) for s in steppers])
+    machine = kinematics.machine
+    e = identification.values()[: len(machine.parameters)]
+    poses = validation_poses(machine, 40, seed=9)
+    q = kinematics.solve_inverse(poses, e)
+    theta = q[:, kinematics.actuated_index]
+    klipper = klipper_toolhead(printer, steppers, s_endstop - (theta - endstop)) * 1e-3  # m above Klipper's bed
+    bed = machine.workspace.center[2] - machine.workspace.size[2] / 2
+    error = np.linalg.norm(klipper + [0, 0, bed] - poses[:, :3, 3], axis=1)
+    assert 1e-6 < error.max() <= left + 1e-6  # what Klipper cannot describe (a tilted motor axis, unequal rods), as reported
+    assert left < 50e-6

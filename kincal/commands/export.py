@@ -10,7 +10,9 @@ Identifies the experiment as ``kincal compensate`` does (its simulation, its mea
   each axis's travel (:mod:`kincal.compensation.volumetric_tables`), in the Etalon exchange format
   or ISG's CSV (ISG kernel / Beckhoff TwinCAT CNC volumetric compensation);
 - ``linuxcnc``: one ``COMP_FILE`` per joint with its positioning error, and the size of what such
-  tables cannot hold.
+  tables cannot hold;
+- ``klipper``: a rotary delta's ``rotary_delta`` values, Klipper's own model fitted to the calibrated
+  machine (:mod:`kincal.compensation.firmware_delta`), with the residual it leaves.
 
 Every file is computed first and the set is written at once (``docs/export.md``); DIR must be new,
 empty, or a folder ``kincal export`` wrote (its ``kincal_export.txt``).
@@ -38,11 +40,12 @@ FORMATS = {
     "etalon": "Cartesian machine: ISO 230-1 component and position errors per axis, Etalon exchange format ([EXX] Gridpoints)",
     "isg": "Cartesian machine: the same as ISG / Beckhoff TwinCAT CSV (X EXX EYX EZX EAX EBX ECX)",
     "linuxcnc": "Cartesian machine: one COMP_FILE per joint (nominal forward reverse, mm), and the size of what it cannot hold",
+    "klipper": "rotary delta: Klipper's rotary_delta [printer]/[stepper_*] values fitted to the calibrated machine, and the residual",
 }
 """Every format, with its one-line help (``kincal export --help``)."""
-FIRMWARE = ("klipper", "reprap", "marlin")
-"""Printer firmware's delta models, not built: each is a *linear* delta (``[printer] kinematics: delta``,
-``M665``/``M666``); the bundled delta is a rotary one (docs/export.md)."""
+FIRMWARE = ("reprap", "marlin")
+"""Printer firmware's linear delta models (``M665``/``M666``), not built: the bundled delta is a rotary one (docs/export.md)."""
+FORMATS_OF_TABLES = ("etalon", "isg", "linuxcnc")
 MANIFEST = "kincal_export.txt"
 MANIFEST_MARKER = "# kincal export"
 
@@ -65,6 +68,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="c: the NC's strategy (docs/compensation.md; default C); the tables describe the errors strategy C compensates")
     parser.add_argument("--extra", nargs="+", metavar="ES",
                         help="strategy C: the error sources of the extended inverse kinematics (default as kincal compensate)")
+    parser.add_argument("--endstop-angle", type=float, metavar="RAD",
+                        help="klipper: the motor angle (rad, kincal's: 0 = arm horizontal, positive down) at which the endstops trigger")
     parser.add_argument("--points", type=int, default=101, metavar="N",
                         help="etalon, isg, linuxcnc: table points per axis over its travel (default 101; linuxcnc at most 256)")
     add_fitting_arguments(parser)
@@ -82,9 +87,9 @@ def _format(name: str) -> str:
 def run(args: argparse.Namespace) -> int:
     if args.format in FIRMWARE:
         raise CompensationError(
-            f"--format {args.format}: printer firmware's delta model (Klipper's [printer] delta values, RepRapFirmware's and Marlin's "
-            "M665/M666) is a linear delta, carriages sliding on three towers; kincal has no linear delta machine, and the bundled "
-            "delta_3ruu is a rotary delta (motors turning upper arms), which that model cannot express; use --format c, see docs/export.md"
+            f"--format {args.format}: the firmware's delta model (M665/M666) is a linear delta, carriages sliding on three towers; "
+            "kincal has no linear delta machine, and the bundled delta_3ruu is a rotary delta (motors turning upper arms), which that "
+            "model cannot express; use --format klipper (its rotary_delta) or c, see docs/export.md"
         )
     experiment = with_fitting(load_experiment(args.experiment, registry_from(args)), args)
     files = None
@@ -94,15 +99,18 @@ def run(args: argparse.Namespace) -> int:
         experiment = dataclasses.replace(experiment, setups=[dataclasses.replace(e, measurements=f) for e, f in zip(experiment.setups, files)])
     if args.extra and args.strategy != "C":
         raise CompensationError(f"--extra is for strategy C, not {args.strategy}")
-    if args.format != "c" and args.strategy != "C":
+    if args.format in FORMATS_OF_TABLES and args.strategy != "C":
         raise CompensationError(f"--format {args.format} writes the errors strategy C compensates; --strategy {args.strategy} is for --format c")
+    if args.format == "klipper" and args.endstop_angle is None:
+        raise CompensationError("--format klipper needs --endstop-angle RAD: the motor angle at which the endstops trigger "
+                                "(Klipper's position_endstop is the toolhead height there)")
     if args.points < 2:
         raise CompensationError(f"--points takes at least 2 table points per axis, got {args.points}")
     check_replaceable_folder(args.out, _owned, error=CompensationError, option="--out", writer="kincal export")
 
     machine = experiment.machine
     kinematics = Kinematics(machine, jit=args.jit)
-    if args.format != "c":  # before the identification: a machine the tables cannot describe is said at once
+    if args.format in FORMATS_OF_TABLES:  # before the identification: a machine the tables cannot describe is said at once
         from kincal.compensation.volumetric_tables import cartesian_axes
 
         cartesian_axes(kinematics)
@@ -122,6 +130,14 @@ def run(args: argparse.Namespace) -> int:
         report += [f"code      {export.code_bytes / 1024:.0f} KiB of generated kinematics ({tag}_kinematics.c/.h)",
                    f"build     cc -O2 {args.out}/*.c -lm -o {tag}",
                    f"run       {tag} < targets.txt > commands.txt   (one target per line: {' '.join(machine.task)}, SI)"]
+    elif args.format == "klipper":
+        from kincal.compensation.firmware_delta import KLIPPER_MARKER, fit_rotary_delta, klipper_text
+
+        delta = fit_rotary_delta(kinematics, identified)  # the calibrated machine: every identified error source
+        note = f"the calibrated machine (every identified error source), identified from {args.experiment}"
+        outputs.append((args.out / f"{tag}_klipper.cfg", klipper_text(delta, machine.actuated, args.endstop_angle, note), KLIPPER_MARKER))
+        report.append(f"klipper   Klipper's rotary_delta leaves {delta.residual_rms * 1e6:.2f} µm rms, {delta.residual_max * 1e6:.2f} µm at most "
+                      "of the calibrated machine's tool position over the workspace")
     else:
         from kincal.compensation import volumetric_tables as tables
 
