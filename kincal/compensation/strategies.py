@@ -94,7 +94,8 @@ def nc_indices(machine: Machine) -> np.ndarray:
     index = np.array([i for i, p in enumerate(machine.parameters) if p.nc], dtype=int)
     if not len(index):
         raise CompensationError(
-            f"machine '{machine.name}' has no error source with 'nc: true'; flag the parameters of the NC's kinematic model",
+            f"machine '{machine.name}' has no error source with 'nc: true'; flag the parameters of the NC's kinematic model, "
+            "or use strategy C (volumetric compensation of every identified error source)",
             str(machine.source),
         )
     return index
@@ -455,7 +456,9 @@ def strategy_c(identification: Identification, extra: Sequence[str] | None = Non
 
     With no extra ES (none given, and :func:`default_extra` finds none: every identified machine
     ES is in the NC model, as for a serial robot given by a bare URDF) C is A: there is nothing
-    left for the extended inverse kinematics to add, and ``d = 0``.
+    left for the extended inverse kinematics to add, and ``d = 0``. A machine with no ``nc: true``
+    ES (an NC with no kinematic parameters, a Cartesian machine tool's) has the nominal NC and
+    every identified ES extra: volumetric compensation.
 
     Args:
         identification: the full identification.
@@ -470,9 +473,13 @@ def strategy_c(identification: Identification, extra: Sequence[str] | None = Non
     """
     machine = identification.experiment.machine
     names = tuple(extra) if extra is not None else default_extra(identification)
-    a = strategy_a(identification, shrink)
+    if any(p.nc for p in machine.parameters):
+        a = strategy_a(identification, shrink)
+        nc_values, shrinkage = a.nc_values, a.shrinkage
+    else:  # an NC with no kinematic parameters (a Cartesian machine tool): C is volumetric compensation, every ES extra
+        nc_values, shrinkage = np.zeros(len(machine.parameters)), written_values(identification, shrink)[1]
     if not names:
-        return Compensation(machine, "C", a.nc_values, fit=identification, shrinkage=a.shrinkage)
+        return Compensation(machine, "C", nc_values, fit=identification, shrinkage=shrinkage)
     index = resolve_extra(machine, names)
     reasons = {s.parameter: f"{s.status}: {s.reason}" for s in identification.pruning.steps}
     for i in index:
@@ -481,10 +488,10 @@ def strategy_c(identification: Identification, extra: Sequence[str] | None = Non
                 f"extra error source '{machine.parameters[i].name}' was not identified ({reasons.get(i, 'pruned')}); "
                 "its value is unknown, choose an identified one"
             )
-    values = a.shrinkage.values(identification.matrix.shape[1])[: len(machine.parameters)]
+    values = shrinkage.values(identification.matrix.shape[1])[: len(machine.parameters)]
     extra_values = np.zeros_like(values)
     extra_values[list(index)] = values[list(index)]
-    return Compensation(machine, "C", a.nc_values, index, extra_values, fit=identification, shrinkage=a.shrinkage)
+    return Compensation(machine, "C", nc_values, index, extra_values, fit=identification, shrinkage=shrinkage)
 
 
 def compensate(identification: Identification, strategy: str, extra: Sequence[str] | None = None, shrink: bool = True) -> Compensation:

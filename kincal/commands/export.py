@@ -1,0 +1,186 @@
+"""``kincal export EXPERIMENT.yaml --format FORMAT --out DIR``: the compensation in the form a controller reads.
+
+Identifies the experiment as ``kincal compensate`` does (its simulation, its measurement files, or
+``--measurements DIR``), builds the compensated NC of the strategy (default C) and writes into DIR:
+
+- ``c``: C source of the compensated inverse kinematics and the calibrated forward kinematics
+  (CasADi code generation, :mod:`kincal.compensation.c_export`) and a harness with ``main``;
+  ``cc -O2 DIR/*.c -lm`` builds it;
+- ``etalon``, ``isg``: the ISO 230-1 component and position errors of a Cartesian machine over
+  each axis's travel (:mod:`kincal.compensation.volumetric_tables`), in the Etalon exchange format
+  or ISG's CSV (ISG kernel / Beckhoff TwinCAT CNC volumetric compensation);
+- ``linuxcnc``: one ``COMP_FILE`` per joint with its positioning error, and the size of what such
+  tables cannot hold;
+- ``klipper``: a rotary delta's ``rotary_delta`` values, Klipper's own model fitted to the calibrated
+  machine (:mod:`kincal.compensation.firmware_delta`), with the residual it leaves.
+
+Every file is computed first and the set is written at once (``docs/export.md``); DIR must be new,
+empty, or a folder ``kincal export`` wrote (its ``kincal_export.txt``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import re
+from pathlib import Path
+
+from kincal.commands import registry_from
+from kincal.commands.fitting import add_fitting_arguments, with_fitting
+from kincal.commands.run import measurement_file
+from kincal.compensation.strategies import STRATEGIES, NcModel, compensate
+from kincal.errors import CompensationError
+from kincal.files.output_files import check_replaceable_folder, written_by_kincal, write_all
+from kincal.identification.experiment import load_experiment
+from kincal.identification.pipeline import identify
+from kincal.model.kinematics import Kinematics, function_tag
+
+FORMATS = {
+    "c": "C source (CasADi) of the compensated inverse and the calibrated forward kinematics, a header and a stdin/stdout harness",
+    "etalon": "Cartesian machine: ISO 230-1 component and position errors per axis, Etalon exchange format ([EXX] Gridpoints)",
+    "isg": "Cartesian machine: the same as ISG / Beckhoff TwinCAT CSV (X EXX EYX EZX EAX EBX ECX)",
+    "linuxcnc": "Cartesian machine: one COMP_FILE per joint (nominal forward reverse, mm), and the size of what it cannot hold",
+    "klipper": "rotary delta: Klipper's rotary_delta [printer]/[stepper_*] values fitted to the calibrated machine, and the residual",
+}
+"""Every format, with its one-line help (``kincal export --help``)."""
+FIRMWARE = ("reprap", "marlin")
+"""Printer firmware's linear delta models (``M665``/``M666``), not built: the bundled delta is a rotary one (docs/export.md)."""
+FORMATS_OF_TABLES = ("etalon", "isg", "linuxcnc")
+MANIFEST = "kincal_export.txt"
+MANIFEST_MARKER = "# kincal export"
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    formats = "; ".join(f"{name}: {text}" for name, text in FORMATS.items())
+    parser = subparsers.add_parser(
+        "export", help="write the compensation as a controller reads it: C code, volumetric tables, LinuxCNC tables",
+        description="Identify the experiment as kincal compensate does, build the compensated NC and write it into DIR "
+        f"in one of the formats ({formats}). docs/export.md says what each holds and how a controller loads it.",
+    )
+    parser.add_argument("experiment", type=Path, help="the experiment file (YAML)")
+    parser.add_argument("--format", type=_format, required=True, metavar="{" + ",".join(FORMATS) + "}",
+                        help="; ".join(f"{n}: {t}" for n, t in FORMATS.items()))
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR",
+                        help="the output folder: new, empty, or one kincal export wrote (it is replaced file by file)")
+    parser.add_argument("--measurements", type=Path, metavar="DIR",
+                        help="identify from measured files, one <instrument>_<setup>.csv per set-up (the simulation block is ignored)")
+    parser.add_argument("--strategy", choices=STRATEGIES, default="C",
+                        help="c: the NC's strategy (docs/compensation.md; default C); the tables describe the errors strategy C compensates")
+    parser.add_argument("--extra", nargs="+", metavar="ES",
+                        help="strategy C: the error sources of the extended inverse kinematics (default as kincal compensate)")
+    parser.add_argument("--endstop-angle", type=float, metavar="RAD",
+                        help="klipper: the motor angle (rad, kincal's: 0 = arm horizontal, positive down) at which the endstops trigger")
+    parser.add_argument("--points", type=int, default=101, metavar="N",
+                        help="etalon, isg, linuxcnc: table points per axis over its travel (default 101; linuxcnc at most 256)")
+    add_fitting_arguments(parser)
+    parser.add_argument("--jit", action="store_true", default=None, help="compile the kinematics of the identification (as kincal compensate)")
+    parser.set_defaults(func=run)
+
+
+def _format(name: str) -> str:
+    """``--format``: a format of :data:`FORMATS`, or a firmware name (refused in :func:`run` with the reason)."""
+    if name not in FORMATS and name not in FIRMWARE:
+        raise argparse.ArgumentTypeError(f"unknown format '{name}'; available: {', '.join(FORMATS)}")
+    return name
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.format in FIRMWARE:
+        raise CompensationError(
+            f"--format {args.format}: the firmware's delta model (M665/M666) is a linear delta, carriages sliding on three towers; "
+            "kincal has no linear delta machine, and the bundled delta_3ruu is a rotary delta (motors turning upper arms), which that "
+            "model cannot express; use --format klipper (its rotary_delta) or c, see docs/export.md"
+        )
+    experiment = with_fitting(load_experiment(args.experiment, registry_from(args)), args)
+    files = None
+    if args.measurements is not None:
+        experiment = dataclasses.replace(experiment, simulated=False, true_errors={})
+        files = [measurement_file(args.measurements, entry) for entry in experiment.setups]
+        experiment = dataclasses.replace(experiment, setups=[dataclasses.replace(e, measurements=f) for e, f in zip(experiment.setups, files)])
+    if args.extra and args.strategy != "C":
+        raise CompensationError(f"--extra is for strategy C, not {args.strategy}")
+    if args.format in FORMATS_OF_TABLES and args.strategy != "C":
+        raise CompensationError(f"--format {args.format} writes the errors strategy C compensates; --strategy {args.strategy} is for --format c")
+    if args.format == "klipper" and args.endstop_angle is None:
+        raise CompensationError("--format klipper needs --endstop-angle RAD: the motor angle at which the endstops trigger "
+                                "(Klipper's position_endstop is the toolhead height there)")
+    if args.points < 2:
+        raise CompensationError(f"--points takes at least 2 table points per axis, got {args.points}")
+    check_replaceable_folder(args.out, _owned, error=CompensationError, option="--out", writer="kincal export")
+
+    machine = experiment.machine
+    kinematics = Kinematics(machine, jit=args.jit)
+    if args.format in FORMATS_OF_TABLES:  # before the identification: a machine the tables cannot describe is said at once
+        from kincal.compensation.volumetric_tables import cartesian_axes
+
+        cartesian_axes(kinematics)
+    identification = identify(experiment, files, kinematics)
+    compensation = compensate(identification, args.strategy, args.extra)
+    nc = NcModel(kinematics, compensation)
+    identified = identification.values()[: len(machine.parameters)]
+    tag = function_tag(machine.name)
+    description = f"strategy {compensation.label}, identified from {args.experiment}"
+    report: list[str] = []
+    outputs: list[tuple[Path, str, str | None]] = []
+    if args.format == "c":
+        from kincal.compensation.c_export import C_MARKER, c_sources
+
+        export = c_sources(nc, identified, description)
+        outputs += [(args.out / name, text, C_MARKER) for name, text in export.files.items()]
+        report += [f"code      {export.code_bytes / 1024:.0f} KiB of generated kinematics ({tag}_kinematics.c/.h)",
+                   f"build     cc -O2 {args.out}/*.c -lm -o {tag}",
+                   f"run       {tag} < targets.txt > commands.txt   (one target per line: {' '.join(machine.task)}, SI)"]
+    elif args.format == "klipper":
+        from kincal.compensation.firmware_delta import KLIPPER_MARKER, fit_rotary_delta, klipper_text
+
+        delta = fit_rotary_delta(kinematics, identified)  # the calibrated machine: every identified error source
+        note = f"the calibrated machine (every identified error source), identified from {args.experiment}"
+        outputs.append((args.out / f"{tag}_klipper.cfg", klipper_text(delta, machine.actuated, args.endstop_angle, note), KLIPPER_MARKER))
+        report.append(f"klipper   Klipper's rotary_delta leaves {delta.residual_rms * 1e6:.2f} µm rms, {delta.residual_max * 1e6:.2f} µm at most "
+                      "of the calibrated machine's tool position over the workspace")
+    else:
+        from kincal.compensation import volumetric_tables as tables
+
+        errors = tables.volumetric_errors(kinematics, compensation.nc_values + compensation.extra_values, args.points)
+        if args.format == "etalon":
+            outputs.append((args.out / f"{tag}_etalon.txt", tables.etalon_text(errors, description), tables.ETALON_MARKER))
+        elif args.format == "isg":
+            outputs.append((args.out / f"{tag}_isg.csv", tables.isg_text(errors, description), tables.ISG_MARKER))
+        else:
+            comp = tables.linuxcnc_tables(errors)
+            outputs += [(args.out / f"{joint}.comp", text, None) for joint, text in comp.items()]
+            lost = tables.unrepresented(errors, kinematics, compensation.nc_values + compensation.extra_values)
+            report.append("not held by per-joint tables (largest tool point error over the workspace, µm): "
+                          + ", ".join(f"{kind} {value * 1e6:.3f}" for kind, value in lost.items()))
+            for joint in (a.joint for a in errors.axes):
+                report.append(f"ini       [JOINT_{machine.actuated.index(joint)}] COMP_FILE = {joint}.comp  COMP_FILE_TYPE = 0   ({joint}; joint numbers as in the machine's actuated list)")
+        report.append(f"tables    {args.points} points per axis; lengths in mm, angles in rad, axis positions in mm")
+    manifest = [MANIFEST_MARKER, f"# machine: {machine.name}", f"# format: {args.format}: {FORMATS[args.format]}", f"# {description}",
+                "# files:", *[f"#   {path.name}" for path, _, _ in outputs], *[f"# {line}" for line in report], "# see docs/export.md"]
+    listed = _listed(args.out)
+    for path, _, marker in outputs:  # a file that cannot carry a marker (a LinuxCNC table) is replaced only if kincal listed it
+        if marker is None and path.exists() and path.name not in listed:
+            raise CompensationError(f"refusing to overwrite a file kincal did not write (not listed in {MANIFEST}); choose another --out", str(path))
+    outputs.append((args.out / MANIFEST, "\n".join(manifest) + "\n", MANIFEST_MARKER))
+    write_all(outputs, (args.out,), error=CompensationError, root=args.out)
+    print(f"strategy  {compensation.label}")
+    for path, _, _ in outputs:
+        print(f"wrote     {path}")
+    for line in report:
+        print(line)
+    return 0
+
+
+def _listed(folder: Path) -> set[str]:
+    """The files the manifest of an earlier ``kincal export`` into ``folder`` lists (none if there is no manifest)."""
+    if not _owned(folder):
+        return set()
+    text = (folder / MANIFEST).read_text(encoding="utf-8", errors="replace")
+    return set(re.findall(r"^#   (\S+)$", text, flags=re.M))
+
+
+def _owned(folder: Path) -> bool:
+    """A folder ``kincal export`` wrote: its manifest carries the marker."""
+    manifest = folder / MANIFEST
+    return manifest.is_file() and written_by_kincal(manifest, MANIFEST_MARKER)
+
