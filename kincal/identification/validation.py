@@ -515,7 +515,8 @@ def one_standard_error(cv: CrossValidation) -> tuple[str, str, float]:
     (:func:`robust_rms`), the best ``b`` minimises ``mean q_k``; the standard error of a
     candidate's difference to it is ``sd(q_k - q_b) / sqrt(n)`` over the ``n`` scored samples
     (paired: the same folds). Among the candidates with ``mean q_k <= mean q_b + SE_k`` the one
-    with the fewest effective parameters (``effective``, mean over folds) is chosen: the
+    with the fewest effective parameters (``effective``, mean over folds, rounded to a whole
+    number; of equals the first of registration, offsets, full, priors) is chosen: the
     difference in favour of a larger model is then within what another draw of the same
     postures could undo, and a simpler model moves less on another day.
 
@@ -537,7 +538,9 @@ def one_standard_error(cv: CrossValidation) -> tuple[str, str, float]:
         standard_error = float(np.std(difference, ddof=1)) / math.sqrt(n) if n > 1 else 0.0
         if float(np.mean(difference)) <= standard_error:
             within.append(name)
-    chosen = min(within, key=lambda name: (cv.results[name]["effective"], list(cv.results).index(name)))
+    # fewer effective parameters, counted whole (a prior the readings overwhelm, noise-free, is the plain fit: its
+    # p_eff falls short of the kept count by a rounding), then the candidates' order: registration, offsets, full, priors
+    chosen = min(within, key=lambda name: (round(cv.results[name]["effective"]), list(cv.results).index(name)))
     return chosen, best, math.sqrt(float(np.mean(capped[best])))
 
 
