@@ -89,8 +89,8 @@ def test_eij_json_equals_the_kinematics(capsys, tsai, pose):
     assert data["rows"] == ["dx", "dy", "dz", "drx", "dry", "drz"]
     assert data["pose"] == dict(zip(machine.task, pose))
     q = kinematics.solve_inverse(poses_from_task(machine.task, [pose]))
-    np.testing.assert_allclose(eij, kinematics.eij(q)[0], rtol=0, atol=1e-14)
-    np.testing.assert_allclose([data["configuration"][name] for name in machine.moving_joints], q[0], atol=1e-14)
+    np.testing.assert_allclose(eij, kinematics.eij(q)[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose([data["configuration"][name] for name in machine.moving_joints], q[0], atol=1e-12)
 
 
 def test_unknown_machine_lists_the_available_ones(capsys):

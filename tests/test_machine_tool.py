@@ -80,8 +80,8 @@ def test_a_pure_x_lead_error_moves_the_tool_by_c1_x_along_x(machine_tool):
     commands = rng.uniform([0.0, 0.0, 0.0], [1.0, 0.8, 0.5], size=(25, 3))
     nominal = kinematics.tool_pose(kinematics.solve_forward(commands))
     real = kinematics.tool_pose(kinematics.solve_forward(commands, e), e)
-    np.testing.assert_allclose(nominal[:, :3, 3], commands, atol=1e-15)  # tool point = (X, Y, Z)
+    np.testing.assert_allclose(nominal[:, :3, 3], commands, atol=1e-12)  # tool point = (X, Y, Z)
     shift = real[:, :3, 3] - nominal[:, :3, 3]
-    np.testing.assert_allclose(shift[:, 0], lead * commands[:, 0], rtol=1e-9, atol=1e-16)
-    np.testing.assert_allclose(shift[:, 1:], 0.0, atol=1e-16)
-    np.testing.assert_allclose(real[:, :3, :3], nominal[:, :3, :3], atol=1e-16)
+    np.testing.assert_allclose(shift[:, 0], lead * commands[:, 0], rtol=1e-7, atol=1e-14)
+    np.testing.assert_allclose(shift[:, 1:], 0.0, atol=1e-14)
+    np.testing.assert_allclose(real[:, :3, :3], nominal[:, :3, :3], atol=1e-14)

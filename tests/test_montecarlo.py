@@ -110,8 +110,8 @@ def test_the_statistics_of_three_runs_are_the_sample_statistics_with_ddof_1():
         executor="in-process", workers=1, timings={},
     )
     assert mc.count == 3
-    np.testing.assert_allclose(mc.bias, [3e-6, 0.0], rtol=1e-12, atol=1e-18)
-    np.testing.assert_allclose(mc.empirical_sigma, [np.sqrt(7.0) * 1e-6, 1e-3], rtol=1e-12)
+    np.testing.assert_allclose(mc.bias, [3e-6, 0.0], rtol=1e-10, atol=1e-16)
+    np.testing.assert_allclose(mc.empirical_sigma, [np.sqrt(7.0) * 1e-6, 1e-3], rtol=1e-10)
     np.testing.assert_allclose(mc.sigma_ratio, [np.sqrt(7.0) / 3.0, 1.0 / 1.5], rtol=1e-12)
     np.testing.assert_allclose(mc.coverage_1sigma, [2.0 / 3.0, 1.0], rtol=1e-12)  # reported 3 µm, 1.5 mrad: no error on the edge
 

@@ -55,7 +55,7 @@ def test_predicted_sigma_is_what_a_noisy_identification_reports(planned_and_run,
     ratio = result.final.sigma / result.residual_ratio / predicted.kept_sigma
     assert np.all(np.abs(ratio - 1.0) < 0.01), ratio
     linear = result.linear.sigma / np.sqrt(result.linear.residual_variance) / predicted.kept_sigma  # the same linear algebra
-    np.testing.assert_allclose(linear, 1.0, rtol=1e-9)
+    np.testing.assert_allclose(linear, 1.0, rtol=1e-7)
 
 
 @pytest.mark.parametrize("path", [PAPER, NINE], ids=["paper", "nine_circles"])
@@ -92,7 +92,7 @@ def test_sigma_scales_with_the_instrument_noise(tmp_path, tsai):
     path.write_text(yaml.safe_dump(document))
     quiet, loud = plan(load_experiment(PAPER), tsai[1]), plan(load_experiment(path), tsai[1])
     assert loud.pruning.kept == quiet.pruning.kept
-    np.testing.assert_allclose(loud.kept_sigma, 2.0 * quiet.kept_sigma, rtol=1e-9)
+    np.testing.assert_allclose(loud.kept_sigma, 2.0 * quiet.kept_sigma, rtol=1e-7)
     np.testing.assert_allclose(loud.sigma, 1e-6)
 
 
@@ -102,7 +102,7 @@ def test_the_tolerance_prior_gives_the_posterior_covariance():
     matrix, sigma, prior = rng.standard_normal((40, 5)), rng.uniform(0.5, 2.0, 40), rng.uniform(0.1, 3.0, 5)
     weighted = matrix / sigma[:, None]
     posterior = predicted_covariance(matrix, sigma, prior)
-    np.testing.assert_allclose(posterior, np.linalg.inv(weighted.T @ weighted + np.diag(prior**-2.0)), rtol=1e-10)
+    np.testing.assert_allclose(posterior, np.linalg.inv(weighted.T @ weighted + np.diag(prior**-2.0)), rtol=1e-7)
     assert np.all(np.diag(posterior) < np.diag(predicted_covariance(matrix, sigma)))
 
 

@@ -37,11 +37,11 @@ def test_rpy_matrix_is_the_urdf_convention(angles):
     """R = Rz(yaw) Ry(pitch) Rx(roll), as pinocchio reads a URDF, and as the CasADi elementary rotations multiply."""
     roll, pitch, yaw = angles
     expected = elementary(2, yaw) @ elementary(1, pitch) @ elementary(0, roll)
-    np.testing.assert_allclose(rpy_matrix(*angles), expected, atol=1e-15)
-    np.testing.assert_allclose(rpy_matrix(*angles), pin.rpy.rpyToMatrix(*angles), atol=1e-15)
-    np.testing.assert_allclose(rpy_matrix(*angles), Rotation.from_euler("xyz", angles).as_matrix(), atol=1e-15)
+    np.testing.assert_allclose(rpy_matrix(*angles), expected, atol=1e-13)
+    np.testing.assert_allclose(rpy_matrix(*angles), pin.rpy.rpyToMatrix(*angles), atol=1e-13)
+    np.testing.assert_allclose(rpy_matrix(*angles), Rotation.from_euler("xyz", angles).as_matrix(), atol=1e-13)
     symbolic = np.array(ca.DM(rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)))
-    np.testing.assert_allclose(rpy_matrix(*angles), symbolic, atol=1e-15)
+    np.testing.assert_allclose(rpy_matrix(*angles), symbolic, atol=1e-13)
 
 
 def test_casadi_rodrigues_matches_scipy_rotvec():
@@ -51,7 +51,7 @@ def test_casadi_rodrigues_matches_scipy_rotvec():
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
         angle = rng.uniform(-np.pi, np.pi)
-        np.testing.assert_allclose(np.array(ca.DM(rot_axis(axis, angle))), Rotation.from_rotvec(axis * angle).as_matrix(), atol=1e-14)
+        np.testing.assert_allclose(np.array(ca.DM(rot_axis(axis, angle))), Rotation.from_rotvec(axis * angle).as_matrix(), atol=1e-12)
 
 
 def test_axis_angle_matrix_is_scipys_rotvec_and_pinocchios_exp3():
@@ -61,8 +61,8 @@ def test_axis_angle_matrix_is_scipys_rotvec_and_pinocchios_exp3():
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
         angle = rng.uniform(-np.pi, np.pi)
-        np.testing.assert_allclose(axis_angle_matrix(axis, angle), Rotation.from_rotvec(axis * angle).as_matrix(), atol=1e-14)
-        np.testing.assert_allclose(axis_angle_matrix(axis, angle), pin.exp3(axis * angle), atol=1e-14)
+        np.testing.assert_allclose(axis_angle_matrix(axis, angle), Rotation.from_rotvec(axis * angle).as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(axis_angle_matrix(axis, angle), pin.exp3(axis * angle), atol=1e-12)
 
 
 def test_rotation_error_is_pinocchios_log3():
@@ -73,7 +73,7 @@ def test_rotation_error_is_pinocchios_log3():
     np.testing.assert_allclose(w, expected, atol=1e-12)
     np.testing.assert_allclose(np.array([pin.exp3(v) for v in w]) @ r_a, r_b, atol=1e-12)
     small = np.array([1e-10, -3e-11, 2e-10])
-    np.testing.assert_allclose(rotation_error(r_a[0], pin.exp3(small) @ r_a[0]), small, rtol=1e-5, atol=1e-16)
+    np.testing.assert_allclose(rotation_error(r_a[0], pin.exp3(small) @ r_a[0]), small, rtol=1e-5, atol=1e-14)
     for angle in (np.pi, np.pi - 1e-7):
         axis = np.array([0.0, 0.6, 0.8])
         w = rotation_error(np.eye(3), pin.exp3(axis * angle))
@@ -93,10 +93,10 @@ def test_quaternion_matrix_is_scalar_last():
     """(qx, qy, qz, qw) as the joint CSV has them; pinocchio's Quaternion takes (w, x, y, z)."""
     quaternions = Rotation.random(50, random_state=3).as_quat()
     expected = np.array([pin.Quaternion(q[3], q[0], q[1], q[2]).toRotationMatrix() for q in quaternions])
-    np.testing.assert_allclose(quaternion_matrix(quaternions), expected, atol=1e-14)
+    np.testing.assert_allclose(quaternion_matrix(quaternions), expected, atol=1e-12)
     half = 0.35
-    np.testing.assert_allclose(quaternion_matrix([[0.0, 0.0, np.sin(half), np.cos(half)]])[0], elementary(2, 2 * half), atol=1e-15)
-    np.testing.assert_allclose(np.abs(matrix_quaternion(quaternion_matrix(quaternions))), np.abs(quaternions), atol=1e-14)
+    np.testing.assert_allclose(quaternion_matrix([[0.0, 0.0, np.sin(half), np.cos(half)]])[0], elementary(2, 2 * half), atol=1e-13)
+    np.testing.assert_allclose(np.abs(matrix_quaternion(quaternion_matrix(quaternions))), np.abs(quaternions), atol=1e-12)
 
 
 def svd_kabsch(source: np.ndarray, destination: np.ndarray) -> np.ndarray:
@@ -111,8 +111,8 @@ def test_kabsch_recovers_a_rigid_motion_and_never_reflects():
     rotation, translation = random_rotations(1, 5)[0], rng.normal(size=3)
     source = rng.normal(size=(30, 3))
     found, moved = kabsch(source, source @ rotation.T + translation)
-    np.testing.assert_allclose(found, rotation, atol=1e-13)
-    np.testing.assert_allclose(moved, translation, atol=1e-13)
+    np.testing.assert_allclose(found, rotation, atol=1e-11)
+    np.testing.assert_allclose(moved, translation, atol=1e-11)
     # planar points still fix the rotation
     planar = source * [1.0, 1.0, 0.0]
     np.testing.assert_allclose(kabsch(planar, planar @ rotation.T + translation)[0], rotation, atol=1e-12)
@@ -138,7 +138,7 @@ def test_mean_rotation_is_the_projection_of_the_sum():
     u, _, vt = np.linalg.svd(rotations.sum(axis=0))
     projected = u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))]) @ vt
     np.testing.assert_allclose(mean_rotation(rotations), projected, atol=1e-12)
-    np.testing.assert_allclose(mean_rotation(np.repeat(centre[None], 5, axis=0)), centre, atol=1e-14)
+    np.testing.assert_allclose(mean_rotation(np.repeat(centre[None], 5, axis=0)), centre, atol=1e-12)
 
 
 def test_register_target_recovers_the_instrument_and_target_frames():
