@@ -35,7 +35,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from kincal.plugin import ConfigError, Instrument, Option, Parameter, SphereSetup, hookimpl, parse_sphere_setup, sphere_offset, sphere_poses
+from kincal.plugin import ConfigError, Instrument, Option, Parameter, SphereInstrument, SphereSetup, hookimpl, sphere_offset
 
 CORNER = math.acos(1.0 / math.sqrt(3.0))
 """54.74 deg: the angle of a cube's edge from its diagonal (the spindle axis)."""
@@ -48,7 +48,7 @@ def sensor_directions(count: int) -> np.ndarray:
     return np.vstack([edges, [[0.0, 0.0, 1.0]]])[:count]
 
 
-class RTest(Instrument[SphereSetup]):
+class RTest(SphereInstrument):
     """R-test: ``m_s = n_s · (R^T (c + e_c - p) - (t + e_t))`` per sensor ``s``."""
 
     name = "r_test"
@@ -77,15 +77,7 @@ class RTest(Instrument[SphereSetup]):
         """The sphere's location (3, base frame, 100 µm: clamped by eye, centred with a probe) and the nest's (3, tool frame, 50 µm)."""
         entries = [(f"sphere_{axis}", 100e-6, f"sphere centre error along base {axis}") for axis in "xyz"]
         entries += [(f"nest_{axis}", 50e-6, f"nest centre error along tool {axis}") for axis in "xyz"]
-        return [Parameter(f"{label}_{suffix}", i, "length", tolerance, source=label, meaning=meaning)
-                for i, (suffix, tolerance, meaning) in enumerate(entries, start=1)]
-
-    def parse_setup(self, block: dict[str, Any], where: str) -> SphereSetup:
-        return parse_sphere_setup(block, where)
-
-    def trajectory(self, setup: SphereSetup) -> np.ndarray:
-        """The nest centre on the sphere centre at each tool axis (:func:`kincal.plugin.sphere_setup.sphere_poses`)."""
-        return sphere_poses(setup)
+        return self.length_errors(label, entries)
 
     def equation(self, setup: SphereSetup, position: ca.SX, rotation: ca.SX, errors: ca.SX) -> ca.SX:
         return ca.DM(self.directions) @ sphere_offset(setup, position, rotation, errors[0:3], errors[3:6])

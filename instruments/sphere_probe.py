@@ -26,15 +26,14 @@ Instrument options: ``noise`` (1-sigma per coordinate, default 1 µm).
 
 from __future__ import annotations
 
-from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from kincal.plugin import Instrument, Option, Parameter, SphereSetup, hookimpl, parse_sphere_setup, sphere_offset, sphere_poses
+from kincal.plugin import Instrument, Option, Parameter, SphereInstrument, SphereSetup, hookimpl, sphere_offset
 
 
-class SphereProbe(Instrument[SphereSetup]):
+class SphereProbe(SphereInstrument):
     """Sphere centre by a spindle probe: ``m = R^T (c + e_c - p) - (t + e_t)``."""
 
     name = "sphere_probe"
@@ -49,15 +48,7 @@ class SphereProbe(Instrument[SphereSetup]):
         """The probe-ball offset (3, tool frame, 20 µm: after the probe's own calibration) and the sphere's location (3, base frame, 100 µm)."""
         entries = [(f"probe_{axis}", 20e-6, f"probe ball centre error along tool {axis}") for axis in "xyz"]
         entries += [(f"sphere_{axis}", 100e-6, f"sphere centre error along base {axis}") for axis in "xyz"]
-        return [Parameter(f"{label}_{suffix}", i, "length", tolerance, source=label, meaning=meaning)
-                for i, (suffix, tolerance, meaning) in enumerate(entries, start=1)]
-
-    def parse_setup(self, block: dict[str, Any], where: str) -> SphereSetup:
-        return parse_sphere_setup(block, where)
-
-    def trajectory(self, setup: SphereSetup) -> np.ndarray:
-        """The probe ball centre on the sphere centre at each tool axis (:func:`kincal.plugin.sphere_setup.sphere_poses`)."""
-        return sphere_poses(setup)
+        return self.length_errors(label, entries)
 
     def equation(self, setup: SphereSetup, position: ca.SX, rotation: ca.SX, errors: ca.SX) -> ca.SX:
         return sphere_offset(setup, position, rotation, errors[3:6], errors[0:3])

@@ -39,6 +39,7 @@ _LAZY = {
     "JointMeasurements": "kincal.files.joint_csv",
     "register_target": "kincal.plugin.registration",
     # a sphere on the table read from the spindle (R-test, sphere probe)
+    "SphereInstrument": "kincal.plugin.sphere_setup",
     "SphereSetup": "kincal.plugin.sphere_setup",
     "parse_sphere_setup": "kincal.plugin.sphere_setup",
     "sphere_offset": "kincal.plugin.sphere_setup",

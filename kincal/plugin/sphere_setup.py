@@ -44,7 +44,8 @@ import numpy as np
 from kincal.errors import ConfigError
 from kincal.files.yaml_block import BlockReader, key_path
 from kincal.model.tool_axis import axis_rotations
-from kincal.plugin.instrument import Setup
+from kincal.model.parameters import Parameter
+from kincal.plugin.instrument import Instrument, Setup
 
 SPHERE_SETUP_KEYS = ("label", "sphere", "offset", "tilt", "azimuth", "samples", "axes")
 
@@ -109,3 +110,25 @@ def sphere_poses(setup: SphereSetup) -> np.ndarray:
 def sphere_offset(setup: SphereSetup, position: ca.SX, rotation: ca.SX, sphere_error: ca.SX, offset_error: ca.SX) -> ca.SX:
     """``d = R^T (c + e_c - p) - (t + e_t)``: the sphere centre from the spindle point, tool-frame axes (3 x 1, m)."""
     return rotation.T @ (ca.DM(setup.sphere) + sphere_error - position) - (ca.DM(setup.offset) + offset_error)
+
+
+class SphereInstrument(Instrument[SphereSetup]):
+    """An instrument reading a sphere on the table from the spindle at many tool axes (``r_test``, ``sphere_probe``).
+
+    It reads the set-up block (:func:`parse_sphere_setup`) and commands the reading point onto the
+    sphere centre at each tool axis (:func:`sphere_poses`); a subclass gives its error sources
+    (:meth:`length_errors`), equation and noise.
+    """
+
+    def parse_setup(self, block: dict[str, Any], where: str) -> SphereSetup:
+        return parse_sphere_setup(block, where)
+
+    def trajectory(self, setup: SphereSetup) -> np.ndarray:
+        """The reading point (nest or probe ball centre) on the sphere centre at each tool axis (:func:`sphere_poses`)."""
+        return sphere_poses(setup)
+
+    @staticmethod
+    def length_errors(label: str, entries: list[tuple[str, float, str]]) -> list[Parameter]:
+        """Length ES ``label_suffix`` (1-based, in order) from ``(suffix, tolerance m, meaning)`` entries."""
+        return [Parameter(f"{label}_{suffix}", i, "length", tolerance, source=label, meaning=meaning)
+                for i, (suffix, tolerance, meaning) in enumerate(entries, start=1)]

@@ -26,11 +26,11 @@ expected residual.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 from kincal.identification.options import PARAMETER_SET_LABELS
+from kincal.report.units import finite_number as _number
 from kincal.report.units import length_unit
 
 SIGNIFICANCE = 2.0
@@ -40,17 +40,6 @@ BEYOND_TOLERANCE = "beyond tolerance"
 FLAGS = (NOT_SIGNIFICANT, BEYOND_TOLERANCE)
 """Every flag ``error_sources[].flags`` may hold, in the order they are listed."""
 NO_HELD_OUT = "no held-out samples: the accuracy on poses the fit did not use is not measured (held-out readings or cross-validation would)"
-
-
-def _number(value: Any) -> float | None:
-    """``value`` as a finite float, or None."""
-    if isinstance(value, bool):
-        return None
-    try:
-        result = float(value)
-    except (TypeError, ValueError):
-        return None
-    return result if math.isfinite(result) else None
 
 
 def is_registration(entry: dict[str, Any]) -> bool:

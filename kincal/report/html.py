@@ -33,6 +33,7 @@ from kincal.report.figures import (
     singular_values_png,
 )
 from kincal.report.headline import NO_HELD_OUT, SIGNIFICANCE, Group, entry_flags, headline, is_registration
+from kincal.report.units import finite_number as _number
 from kincal.report.units import unit_display
 
 REPORT_MARKER = "<!-- written by kincal: calibration report -->"
@@ -66,17 +67,6 @@ def entry_display(entry: dict[str, Any], value: float | None) -> tuple[float | N
     if isinstance(shown, dict) and _number(shown.get("scale")) is not None:
         return (None if value is None else value * float(shown["scale"])), str(shown.get("unit", ""))
     return display(value, str(entry.get("unit") or ""))
-
-
-def _number(value: Any) -> float | None:
-    """``value`` as a finite float, or None."""
-    if isinstance(value, bool):
-        return None
-    try:
-        result = float(value)
-    except (TypeError, ValueError):
-        return None
-    return result if math.isfinite(result) else None
 
 
 def _fmt(value: Any, digits: int = 4) -> str:

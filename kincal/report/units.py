@@ -24,6 +24,17 @@ MM_THRESHOLD = 1e-3
 """Lengths are shown in µm while the largest is below this (m), in mm from there on."""
 
 
+def finite_number(value: object) -> float | None:
+    """A value read from a results document as a finite float, or None (a missing, null, boolean, text or non-finite value)."""
+    if isinstance(value, bool):
+        return None
+    try:
+        result = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return result if math.isfinite(result) else None
+
+
 def length_unit(largest: float | None) -> tuple[float, str]:
     """The scale and label for lengths whose largest magnitude is ``largest`` (m).
 
