@@ -26,7 +26,6 @@ Instrument options: ``noise`` (1-sigma per coordinate, default 1 µm).
 
 from __future__ import annotations
 
-
 import casadi as ca
 import numpy as np
 
