@@ -526,8 +526,11 @@ class Kinematics:
         if has_tool_axis(self.machine.task):
             full = np.concatenate([poses[:, :3, 3], poses[:, :3, 2]], axis=1)
             return full[:, [("x", "y", "z", *TOOL_AXIS).index(c) for c in self.machine.task]]
+        columns = [TASK_INDEX[c] for c in self.machine.task]
+        if max(columns) < 3:  # positions only: no rotation vector (and no scipy import on the way)
+            return poses[:, :3, 3][:, columns]
         full = np.concatenate([poses[:, :3, 3], rotation_error(np.eye(3), poses[:, :3, :3])], axis=1)
-        return full[:, [TASK_INDEX[c] for c in self.machine.task]]
+        return full[:, columns]
 
     def _solve_tool_axis(
         self, poses: np.ndarray, e: np.ndarray | None, guess: np.ndarray | None, tolerance: float, coordinates: np.ndarray,

@@ -22,11 +22,12 @@ def poses_from_task(task: tuple[str, ...], values: np.ndarray) -> np.ndarray:
                 poses[:, TASK_INDEX[coordinate], 3] = values[:, column]
         poses[:, :3, :3] = axis_rotations(values[:, [task.index(c) for c in TOOL_AXIS]])
         return poses
-    from scipy.spatial.transform import Rotation  # scipy.spatial costs about 0.25 s of start-up: only task-space input needs it
-
     full = np.zeros((len(values), 6))
     full[:, [TASK_INDEX[c] for c in task]] = values
     poses = np.tile(np.eye(4), (len(values), 1, 1))
-    poses[:, :3, :3] = Rotation.from_rotvec(full[:, 3:]).as_matrix()
     poses[:, :3, 3] = full[:, :3]
+    if any(TASK_INDEX[c] >= 3 for c in task):  # positions only (a translational machine): identity rotations, no scipy
+        from scipy.spatial.transform import Rotation  # scipy.spatial costs about 0.25 s of start-up: only rotations need it
+
+        poses[:, :3, :3] = Rotation.from_rotvec(full[:, 3:]).as_matrix()
     return poses
