@@ -24,6 +24,12 @@ COMPILER = shutil.which("cc") or shutil.which("gcc")
 needs_compiler = pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc or gcc) on PATH")
 
 
+def test_a_c_compiler_is_on_the_path():
+    """Every machine kincal is developed and tested on has one (the JIT needs it too): without it the C tests below
+    would skip, so its absence fails here, once, by name."""
+    assert COMPILER is not None, "no C compiler (cc or gcc) on PATH: kincal export --format c and the JIT need one"
+
+
 def trajectory(identification, count: int = 40, seed: int = 4) -> np.ndarray:
     """Task coordinates (N, n_task): random poses in the workspace, then a line through it in 1 mm steps (a controller's warm start)."""
     kinematics = identification.kinematics
