@@ -21,12 +21,9 @@ MACHINE_TOOL = MACHINES / "machine_tool_3axis" / "interferometer_experiment.yaml
 DELTA = MACHINES / "delta_3ruu" / "probe_ballbar_experiment.yaml"
 HEXAPOD = MACHINES / "hexapod_6ups" / "tracker_experiment.yaml"
 COMPILER = shutil.which("cc") or shutil.which("gcc")
-needs_compiler = pytest.mark.skipif(COMPILER is None, reason="no C compiler (cc or gcc) on PATH")
-
-
 def test_a_c_compiler_is_on_the_path():
-    """Every machine kincal is developed and tested on has one (the JIT needs it too): without it the C tests below
-    would skip, so its absence fails here, once, by name."""
+    """Every machine kincal is developed and tested on has one (the JIT needs it too): the C tests below fail without
+    it, and this one says why, by name."""
     assert COMPILER is not None, "no C compiler (cc or gcc) on PATH: kincal export --format c and the JIT need one"
 
 
@@ -71,21 +68,16 @@ def compensate_commands(experiment: Path, rows: np.ndarray, folder: Path, task: 
 
 @pytest.fixture(scope="module")
 def tsai_build(tmp_path_factory, example_result):
-    if COMPILER is None:
-        pytest.skip("no C compiler")
     folder = tmp_path_factory.mktemp("tsai_c") / "export"
     return example_result(PAPER), export_and_build(PAPER, folder), folder
 
 
 @pytest.fixture(scope="module")
 def machine_tool_build(tmp_path_factory, example_result):
-    if COMPILER is None:
-        pytest.skip("no C compiler")
     folder = tmp_path_factory.mktemp("tool_c") / "export"
     return example_result(MACHINE_TOOL), export_and_build(MACHINE_TOOL, folder), folder
 
 
-@needs_compiler
 @pytest.mark.parametrize(("case", "experiment"), [("tsai_build", PAPER), ("machine_tool_build", MACHINE_TOOL)], ids=["tsai_pkm", "machine_tool_3axis"])
 def test_c_code_reproduces_kincal_compensate(case, experiment, request, tmp_path):
     from kincal.model.task_poses import poses_from_task
@@ -101,7 +93,6 @@ def test_c_code_reproduces_kincal_compensate(case, experiment, request, tmp_path
     assert np.abs(reference - nominal).max() > 5e-6  # the compensation moves the axes by microns: not a trivial agreement
 
 
-@needs_compiler
 def test_c_forward_kinematics_is_the_calibrated_machine(tsai_build):
     identification, executable, _ = tsai_build
     kinematics = identification.kinematics
@@ -115,7 +106,6 @@ def test_c_forward_kinematics_is_the_calibrated_machine(tsai_build):
     assert np.abs(expected - rows).max() < 10e-6
 
 
-@needs_compiler
 def test_c_harness_rejects_bad_lines(tsai_build):
     _, executable, _ = tsai_build
     result = subprocess.run([str(executable)], input="0 0 -0.9\n0 0\n", capture_output=True, text=True)
@@ -127,7 +117,6 @@ def test_c_harness_rejects_bad_lines(tsai_build):
     assert result.returncode == 2 and "stdin:2: target outside the workspace" in result.stderr
 
 
-@needs_compiler
 def test_c_export_files_and_rewrite(tsai_build, capsys):
     _, _, folder = tsai_build
     names = sorted(p.name for p in folder.iterdir())
@@ -137,7 +126,6 @@ def test_c_export_files_and_rewrite(tsai_build, capsys):
     assert "Python" not in source
 
 
-@needs_compiler
 @pytest.mark.parametrize("experiment", [DELTA, HEXAPOD], ids=["delta_3ruu", "hexapod_6ups"])
 def test_c_code_of_the_other_parallel_machines(experiment, example_result, tmp_path):
     """The delta (18 joints, 15 closures) and the hexapod (21, 15, six task coordinates with rotations), against the NC
